@@ -1,0 +1,31 @@
+# Two entry points, both self-contained on a fresh machine with Python 3.11 and pip:
+#   make demo  -> creates .venv, installs seqmotion, runs the main job on the built-in default
+#   make test  -> creates .venv, installs seqmotion with test extras, runs ruff and the tests
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint venv clean
+
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (or run: make PYTHON=python3 ...)"; exit 1; }
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	# torch pinned in the same pip command as the rest (CPU build on these machines).
+	$(PY) -m pip install -q torch==2.13.0 -e ".[dev]"
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/seqmotion demo --out out
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests benchmarks
+
+test: $(STAMP) lint
+	$(PY) -m pytest -q
+
+clean:
+	rm -rf $(VENV) out build *.egg-info src/*.egg-info

@@ -1,0 +1,5 @@
+import sys
+
+from seqmotion.cli import main
+
+sys.exit(main())

@@ -1,0 +1,32 @@
+"""Command-line options used by more than one sub-command, defined once."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from exc
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def add_seed(parser: argparse.ArgumentParser, default: int = 0) -> None:
+    parser.add_argument("--seed", type=int, default=default, help=f"random seed (default {default})")
+
+
+def add_output(parser: argparse.ArgumentParser, required: bool = True, help_text: str = "output path") -> None:
+    parser.add_argument("-o", "--out", type=Path, required=required, help=help_text)
+
+
+def add_fps(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--fps", type=positive_int, default=20, help="frame rate of the motion (default 20)")
+
+
+def add_workers(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=positive_int, default=1, help="worker processes (default 1)")

@@ -1,0 +1,96 @@
+"""Atomic file writing and validated array loading, shared by every writer and loader.
+
+Writers go through :func:`atomic_write` so that a crash or a validation error never leaves
+a partial file where a user (or a loader) would take it for a finished one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+
+from seqmotion.errors import DataFormatError, InputError
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
+
+    Use it for writers that want a file name (ffmpeg, ``np.save``); the temporary file keeps
+    the target's suffix so such tools pick the right format.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike[str], mode: str = "w", encoding: str | None = "utf-8") -> Iterator[IO]:
+    """Open a temporary file beside ``path`` for writing; rename it onto ``path`` on success."""
+    if "b" in mode:
+        encoding = None
+    with atomic_path(path) as tmp, open(tmp, mode, encoding=encoding) as handle:
+        yield handle
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def save_npy(path: str | os.PathLike[str], array: np.ndarray) -> None:
+    """``np.save`` through a temporary file, so the target is complete or absent."""
+    with atomic_write(path, "wb") as handle:
+        np.save(handle, np.asarray(array), allow_pickle=False)
+
+
+def load_npy(path: str | os.PathLike[str]) -> np.ndarray:
+    """Load a ``.npy`` file without pickles, with a clear error for missing or bad files."""
+    p = Path(path)
+    if not p.exists():
+        raise DataFormatError(f"file not found: {p}")
+    if p.is_dir():
+        raise DataFormatError(f"expected a .npy file but {p} is a directory")
+    try:
+        return np.load(p, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise DataFormatError(f"cannot read {p} as a .npy array: {exc}") from exc
+
+
+def check_joints(joints: np.ndarray, name: str = "joints", min_frames: int = 1) -> np.ndarray:
+    """Validate a (T, 22, 3) joint array and return it as float64 (a new array)."""
+    arr = np.asarray(joints)
+    if arr.ndim != 3 or arr.shape[1:] != (22, 3):
+        raise InputError(f"{name} must have shape (T, 22, 3), got {tuple(arr.shape)}")
+    if arr.shape[0] < min_frames:
+        raise InputError(f"{name} needs at least {min_frames} frames, got {arr.shape[0]}")
+    if not np.issubdtype(arr.dtype, np.number):
+        raise InputError(f"{name} must be numeric, got dtype {arr.dtype}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} contains NaN or infinite values")
+    return arr.astype(np.float64)
+
+
+def check_features(features: np.ndarray, name: str = "features", min_frames: int = 1) -> np.ndarray:
+    """Validate a (T, 263) HumanML3D feature array and return it as float64 (a new array)."""
+    arr = np.asarray(features)
+    if arr.ndim != 2 or arr.shape[1] != 263:
+        raise InputError(f"{name} must have shape (T, 263), got {tuple(arr.shape)}")
+    if arr.shape[0] < min_frames:
+        raise InputError(f"{name} needs at least {min_frames} frames, got {arr.shape[0]}")
+    if not np.issubdtype(arr.dtype, np.number):
+        raise InputError(f"{name} must be numeric, got dtype {arr.dtype}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} contains NaN or infinite values")
+    return arr.astype(np.float64)
