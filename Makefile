@@ -1,7 +1,7 @@
 # Two entry points, both self-contained on a fresh machine with Python 3.11 and pip:
 #   make demo  -> creates .venv, installs seqmotion, runs the main job on the built-in default
 #   make test  -> creates .venv, installs seqmotion with test extras, runs ruff and the tests
-PYTHON ?= python3.11
+PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
@@ -9,7 +9,8 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test lint venv clean
 
 $(STAMP): pyproject.toml
-	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (or run: make PYTHON=python3 ...)"; exit 1; }
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), sys.version' 2>/dev/null || \
+		{ echo "need Python >= 3.11 as $(PYTHON) (or run: make PYTHON=/path/to/python3.11 ...)"; exit 1; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	# torch pinned in the same pip command as the rest (CPU build on these machines).
