@@ -1,0 +1,1 @@
+"""Training: run folders, checkpoints, logging, distributed setup and the three trainers."""

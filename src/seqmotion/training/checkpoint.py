@@ -1,0 +1,87 @@
+"""Checkpoints: safetensors weights + JSON config beside them, resumable training state.
+
+A run folder holds::
+
+    RUN/
+      config.json             the model/training config dataclasses (with a version)
+      model.safetensors       latest weights (what inference loads)
+      best.safetensors        weights with the best validation loss
+      state/latest.pt         optimiser, scheduler, RNG and counters (resume only)
+      log.csv                 one row per logged step / epoch
+
+Weights are safetensors; the resume state is a plain dict of tensors and numbers loaded
+with ``torch.load(weights_only=True)``. Everything is written through temporary files and
+renamed, so a killed job leaves the previous complete checkpoint in place.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorsError
+from safetensors.torch import load_file, save_file
+
+from seqmotion.errors import CheckpointError
+from seqmotion.fileio import atomic_path, atomic_write
+
+
+def save_weights(path: str | os.PathLike[str], state_dict: Mapping[str, torch.Tensor],
+                 metadata: Mapping[str, str] | None = None) -> None:
+    """Save a state dict as safetensors, atomically. Tensors are made contiguous CPU copies."""
+    tensors = {k: v.detach().to("cpu").contiguous() for k, v in state_dict.items()}
+    with atomic_path(path) as tmp:
+        save_file(tensors, str(tmp), metadata=dict(metadata or {}))
+
+
+def load_weights(path: str | os.PathLike[str]) -> dict[str, torch.Tensor]:
+    p = Path(path)
+    if not p.exists():
+        raise CheckpointError(f"weights file not found: {p}")
+    try:
+        return load_file(str(p))
+    except (SafetensorsError, OSError, ValueError) as exc:
+        raise CheckpointError(f"cannot read {p} as safetensors: {exc}") from exc
+
+
+def save_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
+    with atomic_write(path) as handle:
+        json.dump(data, handle, indent=2, sort_keys=True)
+        handle.write("\n")
+
+
+def load_json(path: str | os.PathLike[str]) -> dict[str, Any]:
+    p = Path(path)
+    if not p.exists():
+        raise CheckpointError(f"config file not found: {p}")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise CheckpointError(f"{p} is not valid JSON: {exc}") from exc
+    if not isinstance(data, dict):
+        raise CheckpointError(f"{p} must hold a JSON object")
+    return data
+
+
+def save_training_state(path: str | os.PathLike[str], state: Mapping[str, Any]) -> None:
+    """Save optimiser/RNG/counters for resuming (``torch.save`` of plain containers)."""
+    with atomic_path(path) as tmp:
+        torch.save(dict(state), tmp)
+
+
+def load_training_state(path: str | os.PathLike[str]) -> dict[str, Any]:
+    p = Path(path)
+    if not p.exists():
+        raise CheckpointError(f"training state not found: {p}")
+    try:
+        # weights_only: a resume file can only hold tensors and plain containers, never code.
+        return torch.load(p, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        raise CheckpointError(f"refusing to load {p}: not a plain training state ({exc})") from exc
+    except (OSError, RuntimeError, EOFError) as exc:
+        raise CheckpointError(f"cannot resume from {p}: {exc}") from exc
