@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import GOLDEN_DIR
 
+from conftest import GOLDEN_DIR
 from seqmotion.cli import main
 
 
@@ -55,3 +55,22 @@ def test_unknown_output_extension(tmp_path, capsys):
     assert main(["convert", str(GOLDEN_DIR / "012314_new_joint_vecs.npy"), "-o", str(out)]) == 2
     assert "unknown output extension" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_convert_chain_features_joints_bvh_read_back_independently(tmp_path, golden_joints):
+    """The issue's check: features -> joints (1e-4), joints -> BVH, read back by pybvh (1 mm)."""
+    from test_bvh import pybvh_joints, read_bvh
+
+    joints = tmp_path / "x.npy"
+    assert main(["convert", str(GOLDEN_DIR / "012314_new_joint_vecs.npy"), "-o", str(joints)]) == 0
+    bvh = tmp_path / "x.bvh"
+    assert main(["convert", str(joints), "-o", str(bvh)]) == 0
+    recovered = pybvh_joints(read_bvh(bvh))
+    assert recovered.shape == (170, 22, 3)
+    assert np.linalg.norm(recovered - golden_joints, axis=-1).max() < 1e-3
+    web = tmp_path / "x.json"
+    assert main(["convert", str(GOLDEN_DIR / "012314_new_joint_vecs.npy"), "-o", str(web)]) == 0
+    import json
+
+    doc = json.loads(web.read_text())
+    assert len(doc["frames"]) == 170 and doc["fps"] == 20
