@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors import SafetensorsError
+from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from seqmotion.errors import CheckpointError
@@ -45,7 +45,7 @@ def load_weights(path: str | os.PathLike[str]) -> dict[str, torch.Tensor]:
         raise CheckpointError(f"weights file not found: {p}")
     try:
         return load_file(str(p))
-    except (SafetensorsError, OSError, ValueError) as exc:
+    except (SafetensorError, OSError, ValueError) as exc:
         raise CheckpointError(f"cannot read {p} as safetensors: {exc}") from exc
 
 

@@ -1,0 +1,56 @@
+"""Networks and losses of the sequential text-to-motion model (Li et al., ICCV 2023, §3).
+
+One module per part of the paper: :mod:`.autoencoder` (snippet codes), :mod:`.text` (frozen
+encoders, feature cache, BiGRU), :mod:`.fusion` (L2G fusion, Eq. 1-2), :mod:`.vae` (temporal
+VAE), :mod:`.transition` (transition reasoning, Eq. 3-4), :mod:`.losses` (Eq. 5-6),
+:mod:`.length` (text-to-length) and :mod:`.generator`, which ties them together.
+"""
+
+from seqmotion.model.autoencoder import AutoencoderLosses, AutoencoderOutput, MotionAutoencoder, autoencoder_loss
+from seqmotion.model.config import CONFIG_VERSION, PRESET_NAMES, ModelConfig
+from seqmotion.model.generator import (
+    START_TEXT,
+    GeneratedSegment,
+    PairOutput,
+    SegmentBatch,
+    SegmentPrediction,
+    SequentialMotionGenerator,
+    TextConditioning,
+    join_texts,
+)
+from seqmotion.model.length import LengthEstimator, length_loss, sample_num_snippets
+from seqmotion.model.losses import GeneratorLosses
+from seqmotion.model.text import (
+    ClipTextEncoder,
+    FrozenTextFeatureCache,
+    GloveTokenEncoder,
+    MiniLMEncoder,
+    build_text_feature_cache,
+)
+
+__all__ = [
+    "CONFIG_VERSION",
+    "PRESET_NAMES",
+    "START_TEXT",
+    "AutoencoderLosses",
+    "AutoencoderOutput",
+    "ClipTextEncoder",
+    "FrozenTextFeatureCache",
+    "GeneratedSegment",
+    "GeneratorLosses",
+    "GloveTokenEncoder",
+    "LengthEstimator",
+    "MiniLMEncoder",
+    "ModelConfig",
+    "MotionAutoencoder",
+    "PairOutput",
+    "SegmentBatch",
+    "SegmentPrediction",
+    "SequentialMotionGenerator",
+    "TextConditioning",
+    "autoencoder_loss",
+    "build_text_feature_cache",
+    "join_texts",
+    "length_loss",
+    "sample_num_snippets",
+]

@@ -1,0 +1,326 @@
+"""The model's configuration: one frozen dataclass, three size presets, versioned JSON.
+
+Every switch that the paper's tables turn (Tab. 2-5: baselines, ablations, the number K of
+transition tokens, the transition-loss weight, the length curriculum) is a field here, so a
+checkpoint's ``config.json`` says exactly which variant produced it.
+
+Modes (paper §4.3):
+
+* ``st2m``: the paper's model (L2G fusion, transition reasoning, transition loss).
+* ``t2m``: T2M [11]: one text in, one motion out, no history; every segment starts from the
+  mean-pose code.
+* ``t2m_joint``: T2M trained on two adjacent texts joined with a comma, generating the two
+  segments as one motion.
+* ``compulsion_code``: T2M whose start code is the previous motion's last snippet code, in
+  training and inference, without a transformer.
+
+The three baselines have neither the L2G fusion nor the transition module, so a config that
+asks for a baseline with ``use_l2g`` or ``use_transition_module`` on is rejected rather than
+silently changed; :meth:`ModelConfig.preset` builds consistent ones.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import typing
+from pathlib import Path
+from typing import Any, Literal, get_args
+
+from seqmotion.errors import CheckpointError, InputError
+from seqmotion.fileio import atomic_write
+
+CONFIG_VERSION = 1
+
+Mode = Literal["st2m", "t2m", "t2m_joint", "compulsion_code"]
+GlobalTextEncoderKind = Literal["minilm", "clip"]
+LocalTextEncoderKind = Literal["minilm", "glove"]
+
+PRESET_NAMES = ("paper", "small", "tiny")
+
+# Widths of the frozen encoders' outputs; they fix the input size of the trainable layers.
+_SENTENCE_DIMS = {"minilm": 384, "clip": 512}
+_TOKEN_DIMS = {"minilm": 384, "glove": 300}
+_POS_DIMS = {"minilm": 0, "glove": 15}
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """Sizes, switches and loss weights of the sequential text-to-motion model.
+
+    Defaults are the paper's sizes (the ``paper`` preset). Use :meth:`preset` for the others and
+    ``dataclasses.replace`` for single changes; every instance is validated on creation.
+    """
+
+    version: int = CONFIG_VERSION
+    mode: Mode = "st2m"
+
+    # Motion format: HumanML3D features, one snippet code per ``unit_length`` frames.
+    feature_dim: int = 263
+    contact_dim: int = 4
+    unit_length: int = 4
+    max_segment_frames: int = 196
+
+    # Motion autoencoder.
+    ae_hidden_dim: int = 512
+    code_dim: int = 512
+    ae_dropout: float = 0.2
+
+    # Text encoders: frozen feature extractors + trainable layers on top.
+    global_text_encoder: GlobalTextEncoderKind = "minilm"
+    local_text_encoder: LocalTextEncoderKind = "minilm"
+    max_text_tokens: int = 32
+    text_hidden_dim: int = 512
+
+    # Local-to-global semantic fusion (Eq. 1-2).
+    use_l2g: bool = True
+    att_dim: int = 512
+
+    # Temporal VAE.
+    hidden_dim: int = 1024
+    latent_dim: int = 128
+    num_gru_layers: int = 1
+    max_positions: int = 300
+
+    # Transition reasoning (Eq. 3-4).
+    use_transition_module: bool = True
+    num_trans_tokens: int = 2
+    trans_layers: int = 4
+    trans_heads: int = 4
+    trans_ff_dim: int = 1024
+    trans_dropout: float = 0.1
+
+    # Loss weights (Eq. 6) and the autoencoder's regularisers.
+    lambda_code: float = 1.0
+    lambda_motion: float = 1.0
+    lambda_kl: float = 0.01
+    lambda_trans: float = 0.1
+    ae_lambda_sparsity: float = 0.001
+    ae_lambda_smooth: float = 0.001
+
+    # Training schedule that the trainer reads (teacher forcing, segmented training).
+    teacher_forcing_ratio: float = 0.4
+    curriculum: bool = True
+    curriculum_start_snippets: int = 10
+    curriculum_max_sub_epochs: int = 50
+    curriculum_patience: int = 3
+    curriculum_rise_tolerance: float = 0.1
+
+    # Text-to-length estimator.
+    length_hidden_dim: int = 512
+
+    def __post_init__(self) -> None:
+        _check_field_types(self)
+        if self.version != CONFIG_VERSION:
+            raise InputError(f"model config version {self.version} is not supported (expected {CONFIG_VERSION})")
+        for name in ("mode", "global_text_encoder", "local_text_encoder"):
+            allowed = get_args(_FIELD_TYPES[name])
+            if getattr(self, name) not in allowed:
+                raise InputError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if _FIELD_TYPES[f.name] is int and f.name != "version" and value <= 0:
+                raise InputError(f"{f.name} must be a positive integer, got {value}")
+            if _FIELD_TYPES[f.name] is float and value < 0:
+                raise InputError(f"{f.name} must be >= 0, got {value}")
+        if self.contact_dim >= self.feature_dim:
+            raise InputError("contact_dim must be smaller than feature_dim")
+        if self.unit_length != 4:
+            # The autoencoder's two stride-2 convolutions fix one code per 4 frames.
+            raise InputError(f"unit_length must be 4 (two stride-2 convolutions), got {self.unit_length}")
+        if self.max_segment_frames % self.unit_length:
+            raise InputError(f"max_segment_frames must be a multiple of {self.unit_length}")
+        for name in ("ae_dropout", "trans_dropout", "teacher_forcing_ratio"):
+            if getattr(self, name) > 1:
+                raise InputError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.code_dim % self.trans_heads:
+            raise InputError(f"code_dim ({self.code_dim}) must be divisible by trans_heads ({self.trans_heads})")
+        if self.num_trans_tokens > self.max_snippets:
+            raise InputError(f"num_trans_tokens must be at most {self.max_snippets}")
+        # Two segments joined (t2m_joint) must still fit the positional table.
+        if self.max_positions <= 2 * self.max_snippets:
+            raise InputError(f"max_positions must exceed {2 * self.max_snippets} (two joined segments)")
+        if self.curriculum_start_snippets > self.max_snippets:
+            raise InputError(f"curriculum_start_snippets must be at most {self.max_snippets}")
+        if self.mode != "st2m" and (self.use_l2g or self.use_transition_module):
+            raise InputError(
+                f"mode {self.mode!r} is a T2M baseline without L2G fusion or transition module: set "
+                "use_l2g=False and use_transition_module=False (ModelConfig.preset(name, mode) does this)"
+            )
+        if self.mode == "t2m_joint" and self.lambda_trans > 0:
+            raise InputError("mode 't2m_joint' generates both texts as one motion, so lambda_trans must be 0")
+
+    # Derived sizes -------------------------------------------------------------------------
+
+    @property
+    def max_snippets(self) -> int:
+        """Snippet codes in the longest segment (196 frames -> 49)."""
+        return self.max_segment_frames // self.unit_length
+
+    @property
+    def encoder_input_dim(self) -> int:
+        """Feature dims the motion encoder reads: everything but the foot contacts."""
+        return self.feature_dim - self.contact_dim
+
+    @property
+    def sentence_feature_dim(self) -> int:
+        """Width of the frozen global (sentence) text feature."""
+        return _SENTENCE_DIMS[self.global_text_encoder]
+
+    @property
+    def token_feature_dim(self) -> int:
+        """Width of the frozen per-token word feature (without the POS one-hot)."""
+        return _TOKEN_DIMS[self.local_text_encoder]
+
+    @property
+    def pos_dim(self) -> int:
+        """Width of the part-of-speech one-hot appended to each token feature (0 for MiniLM)."""
+        return _POS_DIMS[self.local_text_encoder]
+
+    @property
+    def word_feature_dim(self) -> int:
+        """Width of the BiGRU's per-token output (forward and backward halves)."""
+        return 2 * self.text_hidden_dim
+
+    @property
+    def uses_previous_text(self) -> bool:
+        """True when the previous text's global feature initialises the hidden states (L2G)."""
+        return self.mode == "st2m" and self.use_l2g
+
+    @property
+    def start_code_source(self) -> Literal["transition", "mean_pose", "previous_code"]:
+        """Where a segment's first gate code(s) come from."""
+        if self.mode == "st2m" and self.use_transition_module:
+            return "transition"
+        if self.mode == "compulsion_code":
+            return "previous_code"
+        return "mean_pose"
+
+    @property
+    def num_start_codes(self) -> int:
+        """How many leading gate codes are given rather than generated (K, or 1 without transformer)."""
+        return self.num_trans_tokens if self.start_code_source == "transition" else 1
+
+    # Presets -------------------------------------------------------------------------------
+
+    @classmethod
+    def preset(cls, name: str, mode: Mode = "st2m") -> ModelConfig:
+        """The ``paper``, ``small`` or ``tiny`` sizes, for the paper's model or one of the baselines."""
+        if name not in PRESET_NAMES:
+            raise InputError(f"unknown model preset {name!r}; choose one of {', '.join(PRESET_NAMES)}")
+        sizes = _PRESET_SIZES[name]
+        if mode == "st2m":
+            switches: dict[str, Any] = {}
+        elif mode in get_args(Mode):
+            switches = {"use_l2g": False, "use_transition_module": False, "lambda_trans": 0.0}
+        else:
+            raise InputError(f"mode must be one of {', '.join(get_args(Mode))}, got {mode!r}")
+        return cls(mode=mode, **sizes, **switches)
+
+    # JSON ----------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields as plain JSON values."""
+        return dataclasses.asdict(self)
+
+    def to_json(self) -> str:
+        """The config as an indented JSON object (with its ``version``)."""
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n"
+
+    @classmethod
+    def from_dict(cls, data: Any) -> ModelConfig:
+        """Rebuild a config; unknown or missing fields and other versions raise CheckpointError."""
+        if not isinstance(data, dict):
+            raise CheckpointError(f"model config must be a JSON object, got {type(data).__name__}")
+        version = data.get("version")
+        if version != CONFIG_VERSION:
+            raise CheckpointError(
+                f"model config version {version!r} is not supported by this seqmotion (expected {CONFIG_VERSION}); "
+                "retrain or use the matching seqmotion release"
+            )
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        missing = sorted(names - set(data))
+        if unknown:
+            raise CheckpointError(f"model config has unknown field(s): {', '.join(unknown)}")
+        if missing:
+            raise CheckpointError(f"model config is missing field(s): {', '.join(missing)}")
+        try:
+            return cls(**data)
+        except InputError as exc:
+            raise CheckpointError(f"invalid model config: {exc}") from exc
+
+    @classmethod
+    def from_json(cls, text: str) -> ModelConfig:
+        """Parse :meth:`to_json`'s output."""
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise CheckpointError(f"model config is not valid JSON: {exc}") from exc
+        return cls.from_dict(data)
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the JSON atomically."""
+        with atomic_write(path) as handle:
+            handle.write(self.to_json())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> ModelConfig:
+        """Read a config written by :meth:`save`."""
+        p = Path(path)
+        if not p.is_file():
+            raise CheckpointError(f"model config not found: {p}")
+        return cls.from_json(p.read_text(encoding="utf-8"))
+
+
+_FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)
+
+
+def _check_field_types(config: ModelConfig) -> None:
+    # JSON from disk can carry "1024" or 1.0 where an int belongs; catch it here, by name.
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        expected = _FIELD_TYPES[f.name]
+        if typing.get_origin(expected) is Literal:
+            ok = isinstance(value, str)
+        elif expected is bool:
+            ok = isinstance(value, bool)
+        elif expected is int:
+            ok = isinstance(value, int) and not isinstance(value, bool)
+        elif expected is float:
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            if ok:
+                object.__setattr__(config, f.name, float(value))
+        else:  # pragma: no cover - a new field type must be added above
+            raise TypeError(f"unhandled config field type {expected!r} for {f.name}")
+        if not ok:
+            raise InputError(f"model config field {f.name} must be {_type_name(expected)}, got {value!r}")
+
+
+def _type_name(expected: Any) -> str:
+    if typing.get_origin(expected) is Literal:
+        return "one of " + ", ".join(get_args(expected))
+    return expected.__name__
+
+
+_PRESET_SIZES: dict[str, dict[str, int]] = {
+    # The paper's / official code's sizes (SPECS §0 and §2.2).
+    "paper": {
+        "ae_hidden_dim": 512, "code_dim": 512, "text_hidden_dim": 512, "att_dim": 512,
+        "hidden_dim": 1024, "latent_dim": 128, "trans_layers": 4, "trans_heads": 4,
+        "trans_ff_dim": 1024, "length_hidden_dim": 512,
+    },
+    # Trainable on two CPU cores in about an hour on ~20 h of motion (the shipped default).
+    "small": {
+        "ae_hidden_dim": 256, "code_dim": 128, "text_hidden_dim": 128, "att_dim": 128,
+        "hidden_dim": 256, "latent_dim": 32, "trans_layers": 2, "trans_heads": 4,
+        "trans_ff_dim": 256, "length_hidden_dim": 128,
+    },
+    # For tests: builds and steps in milliseconds.
+    "tiny": {
+        "ae_hidden_dim": 16, "code_dim": 16, "text_hidden_dim": 8, "att_dim": 16,
+        "hidden_dim": 32, "latent_dim": 8, "trans_layers": 1, "trans_heads": 2,
+        "trans_ff_dim": 32, "length_hidden_dim": 16,
+    },
+}

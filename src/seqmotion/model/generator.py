@@ -1,0 +1,483 @@
+"""The sequential text-to-motion generator: every part of paper §3 tied together (Fig. 3).
+
+For a segment i with current text S_i, previous text S_{i-1} and previous motion codes ĉ_{i-1}:
+
+1. text: local features L_{1:m} of S_i (BiGRU) and the global feature G_pre of S_{i-1} (Eq. 1);
+2. gate codes g^1..g^K from the transition reasoning module over ĉ_{i-1} (Eq. 3-4);
+3. a rollout over the segment's snippets: F_sem^t from the fusion attention (Eq. 2, first query
+   G_pre, then the generator's hidden state), the temporal VAE step, the next gate code;
+4. the motion decoder turns the codes into 263-d frames.
+
+For the first text, S_0 = "start" and ĉ_0 = [mean-pose code], as in the official code.
+
+Training (:meth:`SequentialMotionGenerator.forward_pair`) follows the official
+``st2m_TrainerV13`` on adjacent pairs (A, B): A is generated from "start" / the mean pose, B from
+A's text and A's *generated* codes (not detached, so B's losses also train A's rollout), and the
+transition loss ties A's last frame to B's first. Teacher forcing is one Bernoulli draw per
+segment of the batch (the official code draws inside its loop over the pair's segments): the
+whole segment is either teacher-forced or free-running. The motion encoder is frozen (targets are
+its codes, without dropout); the decoder is fine-tuned (see :meth:`parameter_groups`).
+
+Modes and ablations (see :mod:`seqmotion.model.config`): without L2G, G comes from the current
+text's BiGRU summary (T2M's hidden init) instead of the previous text; without the transition
+module, or in the T2M modes, the first gate code is the mean-pose code; ``compulsion_code`` uses
+the previous motion's last code; ``t2m_joint`` joins the two texts with a comma and generates both
+segments as one motion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+from seqmotion.errors import InputError
+from seqmotion.model.autoencoder import MotionAutoencoder
+from seqmotion.model.config import ModelConfig
+from seqmotion.model.fusion import FusionMemory, SemanticFusion
+from seqmotion.model.layers import length_mask
+from seqmotion.model.losses import GeneratorLosses, combine_losses, gaussian_kl, masked_smooth_l1, transition_loss
+from seqmotion.model.text import FrozenTextFeatureCache, GlobalTextProjection, LocalTextEncoder
+from seqmotion.model.transition import TransitionReasoner
+from seqmotion.model.vae import TemporalVAE
+
+START_TEXT = "start"
+
+
+def join_texts(previous: str, current: str, tagged: bool = False) -> str:
+    """T2M-Joint's input: two adjacent texts joined with a comma (paper §4.3)."""
+    return f"{previous} ,/PUNCT {current}" if tagged else f"{previous}, {current}"
+
+
+@dataclasses.dataclass(frozen=True)
+class SegmentBatch:
+    """One segment of a batch of pairs: texts, normalised motion and lengths.
+
+    ``motion`` is (B, T, 263) in normalised space, T a multiple of 4; ``lengths`` (B,) are frames,
+    multiples of 4 in [4, T]; frames past a length are ignored. ``tagged_texts`` ("word/POS ...")
+    feed the ``glove`` local encoder when given; the ``minilm`` encoder reads ``texts``.
+    """
+
+    texts: Sequence[str]
+    motion: torch.Tensor
+    lengths: torch.Tensor
+    tagged_texts: Sequence[str] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "texts", tuple(self.texts))
+        if self.tagged_texts is not None:
+            object.__setattr__(self, "tagged_texts", tuple(self.tagged_texts))
+        batch = len(self.texts)
+        if self.motion.ndim != 3:
+            raise InputError(f"segment motion must have shape (B, T, D), got {tuple(self.motion.shape)}")
+        if self.motion.shape[0] != batch or self.lengths.shape != (batch,):
+            raise InputError(
+                f"segment batch sizes disagree: {batch} texts, motion {tuple(self.motion.shape)}, "
+                f"lengths {tuple(self.lengths.shape)}"
+            )
+        if self.tagged_texts is not None and len(self.tagged_texts) != batch:
+            raise InputError(f"expected {batch} tagged texts, got {len(self.tagged_texts)}")
+        if self.lengths.dtype.is_floating_point or self.lengths.dtype == torch.bool:
+            raise InputError("segment lengths must be an integer tensor")
+        frames = self.motion.shape[1]
+        if bool((self.lengths < 4).any()) or bool((self.lengths > frames).any()) or bool((self.lengths % 4).any()):
+            raise InputError(f"segment lengths must be multiples of 4 in [4, {frames}], got {self.lengths.tolist()}")
+
+
+@dataclasses.dataclass(frozen=True)
+class TextConditioning:
+    """What a segment's rollout reads from the texts: G (B, H) and the fusion keys / values."""
+
+    global_feature: torch.Tensor
+    memory: FusionMemory
+
+
+@dataclasses.dataclass(frozen=True)
+class SegmentPrediction:
+    """A teacher-side rollout of one segment (codes / motion past ``num_snippets`` are not meaningful)."""
+
+    codes: torch.Tensor  # (B, N, C) generated
+    target_codes: torch.Tensor  # (B, N, C) the frozen encoder's codes of the real motion
+    motion: torch.Tensor  # (B, 4N, 263) decoded from ``codes``
+    num_snippets: torch.Tensor  # (B,)
+    mu_posterior: torch.Tensor  # (B, N, z)
+    logvar_posterior: torch.Tensor
+    mu_prior: torch.Tensor
+    logvar_prior: torch.Tensor
+
+
+@dataclasses.dataclass(frozen=True)
+class PairOutput:
+    """Losses (Eq. 6) and predictions of a training pair; ``second`` is None in ``t2m_joint`` mode."""
+
+    losses: GeneratorLosses
+    first: SegmentPrediction
+    second: SegmentPrediction | None
+
+    @property
+    def loss(self) -> torch.Tensor:
+        return self.losses.total
+
+
+@dataclasses.dataclass(frozen=True)
+class GeneratedSegment:
+    """Inference output: codes (B, N, C) and normalised motion (B, 4N, 263), zero past each length.
+
+    Pass ``codes`` and ``num_snippets`` as ``prev_codes`` / ``prev_lengths`` to continue.
+    """
+
+    codes: torch.Tensor
+    motion: torch.Tensor
+    num_snippets: torch.Tensor
+
+
+class SequentialMotionGenerator(nn.Module):
+    """The paper's model (or one of its baselines / ablations, as the config says).
+
+    ``text_features`` supplies the frozen text features; it is not a sub-module (its weights are
+    not in the state dict) and can be attached later with :meth:`attach_text_features`.
+    """
+
+    def __init__(self, config: ModelConfig, text_features: FrozenTextFeatureCache | None = None) -> None:
+        super().__init__()
+        self.config = config
+        self.autoencoder = MotionAutoencoder(config)
+        self.autoencoder.encoder.requires_grad_(False)
+        self.local_text = LocalTextEncoder(config.token_feature_dim, config.pos_dim, config.text_hidden_dim)
+        # G must have the hidden width: it initialises the GRUs and shares W^Q with h (Eq. 2).
+        if config.uses_previous_text:
+            self.previous_text_projection = GlobalTextProjection(config.sentence_feature_dim, config.hidden_dim)
+        else:
+            self.current_text_projection = GlobalTextProjection(config.word_feature_dim, config.hidden_dim)
+        self.fusion = SemanticFusion(config.hidden_dim, config.word_feature_dim, config.att_dim)
+        self.vae = TemporalVAE(config)
+        self.transition: TransitionReasoner | None = None
+        if config.start_code_source == "transition":
+            self.transition = TransitionReasoner(
+                config.code_dim, config.num_trans_tokens, config.trans_layers, config.trans_heads,
+                config.trans_ff_dim, config.trans_dropout, max_codes=config.max_snippets,
+            )
+        self.text_features: FrozenTextFeatureCache | None = None
+        if text_features is not None:
+            self.attach_text_features(text_features)
+
+    # Setup ---------------------------------------------------------------------------------
+
+    def attach_text_features(self, text_features: FrozenTextFeatureCache) -> None:
+        """Use ``text_features`` for the frozen text features (its widths must match the config)."""
+        cfg = self.config
+        if cfg.uses_previous_text and text_features.sentence_dim != cfg.sentence_feature_dim:
+            raise InputError(
+                f"the text feature cache gives {text_features.sentence_dim}-d sentence features; "
+                f"{cfg.global_text_encoder} needs {cfg.sentence_feature_dim}"
+            )
+        if text_features.token_dim != cfg.token_feature_dim + cfg.pos_dim:
+            raise InputError(
+                f"the text feature cache gives {text_features.token_dim}-d token features; "
+                f"{cfg.local_text_encoder} needs {cfg.token_feature_dim + cfg.pos_dim}"
+            )
+        self.text_features = text_features
+
+    def parameter_groups(self, lr: float, decoder_lr_scale: float = 0.1) -> list[dict]:
+        """Optimiser groups as the official code: the motion decoder at ``lr × 0.1``, the rest at ``lr``.
+
+        The motion encoder is frozen and left out.
+        """
+        decoder = [p for p in self.autoencoder.decoder.parameters() if p.requires_grad]
+        decoder_ids = {id(p) for p in decoder}
+        rest = [p for p in self.parameters() if p.requires_grad and id(p) not in decoder_ids]
+        return [{"params": rest, "lr": lr}, {"params": decoder, "lr": lr * decoder_lr_scale}]
+
+    def mean_pose_code(self) -> torch.Tensor:
+        """The autoencoder's code of the mean pose (C,), the first segment's history."""
+        return self.autoencoder.mean_pose_code()
+
+    # Conditioning --------------------------------------------------------------------------
+
+    def condition(self, texts: Sequence[str], prev_texts: Sequence[str] | None = None,
+                  tagged_texts: Sequence[str] | None = None) -> TextConditioning:
+        """Global feature G and fusion memory for current ``texts`` after ``prev_texts`` (None: "start").
+
+        In ``t2m_joint`` mode the local encoder reads the joined "previous, current" text instead.
+        """
+        cfg = self.config
+        cache = self._text_cache()
+        texts = list(texts)
+        use_tagged = tagged_texts is not None and cfg.local_text_encoder == "glove"
+        local = list(tagged_texts) if use_tagged else texts
+        if len(local) != len(texts):
+            raise InputError(f"expected {len(texts)} tagged texts, got {len(local)}")
+        if prev_texts is not None and len(prev_texts) != len(texts):
+            raise InputError(f"expected {len(texts)} previous texts, got {len(prev_texts)}")
+        if cfg.mode == "t2m_joint" and prev_texts is not None:
+            # Tagged previous texts aren't passed in; the joined text is then partly untagged, which
+            # the glove reader accepts (untagged words get the POS OTHER).
+            local = [join_texts(p, c, use_tagged) for p, c in zip(prev_texts, local, strict=True)]
+        device, dtype = self._device_dtype()
+        tokens, token_lengths = cache.token_features(local)
+        words, summary = self.local_text(tokens.to(device, dtype), token_lengths)
+        if cfg.uses_previous_text:
+            previous = list(prev_texts) if prev_texts is not None else [START_TEXT] * len(texts)
+            global_feature = self.previous_text_projection(cache.sentence_features(previous).to(device, dtype))
+        else:
+            global_feature = self.current_text_projection(summary)
+        return TextConditioning(global_feature, self.fusion.precompute(words, token_lengths))
+
+    def start_codes(self, batch_size: int, prev_codes: torch.Tensor | None = None,
+                    prev_lengths: torch.Tensor | None = None) -> torch.Tensor:
+        """The first gate codes (B, K, C) of a segment after ``prev_codes`` (None: the first segment)."""
+        source = self.config.start_code_source
+        mean = self.mean_pose_code()
+        if prev_codes is None or source == "mean_pose":
+            if source != "transition":
+                return mean.expand(batch_size, 1, -1)
+            prev_codes = mean.expand(batch_size, 1, -1)
+            prev_lengths = torch.ones(batch_size, dtype=torch.int64, device=mean.device)
+        prev_codes, prev_lengths = self._check_history(prev_codes, prev_lengths, batch_size)
+        if source == "previous_code":
+            last = prev_codes[torch.arange(batch_size, device=prev_codes.device), prev_lengths - 1]
+            return last.unsqueeze(1)
+        return self.transition(prev_codes, prev_lengths)
+
+    # Training ------------------------------------------------------------------------------
+
+    def forward(self, first: SegmentBatch, second: SegmentBatch, teacher_forcing: bool | None = None,
+                use_prior: bool = False) -> PairOutput:
+        """Same as :meth:`forward_pair`, so DistributedDataParallel can wrap the model."""
+        return self.forward_pair(first, second, teacher_forcing, use_prior)
+
+    def forward_pair(self, first: SegmentBatch, second: SegmentBatch, teacher_forcing: bool | None = None,
+                     use_prior: bool = False) -> PairOutput:
+        """Training forward for adjacent segments (A = ``first``, B = ``second``) and the losses of Eq. 6.
+
+        ``teacher_forcing`` None draws it per segment with ``config.teacher_forcing_ratio`` (from
+        torch's global RNG); validation passes False, and ``use_prior=True`` decodes from the
+        prior's z as the official validation does.
+        """
+        for batch in (first, second):
+            self._check_batch(batch)
+        if len(first.texts) != len(second.texts):
+            raise InputError(f"pair halves have different batch sizes: {len(first.texts)} and {len(second.texts)}")
+        if self.config.mode == "t2m_joint":
+            return self._forward_joint(first, second, teacher_forcing, use_prior)
+        pred_a = self._train_segment(first, None, None, self._draw_teacher_forcing(teacher_forcing), use_prior)
+        pred_b = self._train_segment(second, first, pred_a, self._draw_teacher_forcing(teacher_forcing), use_prior)
+        batch_index = torch.arange(len(first.texts), device=pred_a.motion.device)
+        last_a = pred_a.motion[batch_index, first.lengths.to(batch_index.device) - 1]
+        trans = transition_loss(last_a, pred_b.motion[:, 0])
+        return PairOutput(self._losses([pred_a, pred_b], [first, second], trans), pred_a, pred_b)
+
+    def _forward_joint(self, first: SegmentBatch, second: SegmentBatch, teacher_forcing: bool | None,
+                       use_prior: bool) -> PairOutput:
+        joint = _join_segments(first, second)
+        pred = self._train_segment(joint, None, None, self._draw_teacher_forcing(teacher_forcing), use_prior)
+        return PairOutput(self._losses([pred], [joint], pred.motion.new_zeros(())), pred, None)
+
+    def _train_segment(self, batch: SegmentBatch, previous: SegmentBatch | None,
+                       previous_prediction: SegmentPrediction | None, teacher_forcing: bool,
+                       use_prior: bool) -> SegmentPrediction:
+        device, dtype = self._device_dtype()
+        lengths = batch.lengths.to(device)
+        num_snippets = lengths // self.config.unit_length
+        # Steps past the longest sample would only be masked out of the loss: skip them.
+        frames = int(lengths.max())
+        motion = batch.motion[:, :frames].to(device, dtype)
+        with torch.no_grad():
+            target = self.autoencoder.encode(motion, lengths, apply_dropout=False)
+        cond = self.condition(batch.texts, None if previous is None else previous.texts, batch.tagged_texts)
+        if previous_prediction is None:
+            start = self.start_codes(len(batch.texts))
+        else:
+            start = self.start_codes(len(batch.texts), previous_prediction.codes, previous_prediction.num_snippets)
+        return self._rollout_train(cond, start, target, num_snippets, teacher_forcing, use_prior)
+
+    def _rollout_train(self, cond: TextConditioning, start: torch.Tensor, target: torch.Tensor,
+                       num_snippets: torch.Tensor, teacher_forcing: bool, use_prior: bool) -> SegmentPrediction:
+        batch, steps, _ = target.shape
+        num_start = start.shape[1]
+        positions = self.vae.positional_terms(num_snippets, steps).to(target.dtype)
+        noise = torch.randn(steps, batch, self.config.latent_dim, device=target.device, dtype=target.dtype)
+        state = self.vae.initial_state(cond.global_feature, with_posterior=True)
+        query = cond.global_feature  # Q(G) at the first step, Q(h^{t-1}) afterwards (Eq. 2)
+        gate = start[:, 0]
+        outputs = []
+        for t in range(steps):
+            fused = self.fusion(query, cond.memory)
+            step = self.vae.train_step(gate, target[:, t], fused, state, positions[t], noise[t], use_prior)
+            outputs.append(step)
+            state = step.state
+            query = state.query
+            if t + 1 < num_start:
+                gate = start[:, t + 1]
+            elif teacher_forcing:
+                gate = target[:, t]
+            else:
+                gate = step.code.detach()
+        codes = torch.stack([o.code for o in outputs], dim=1)
+        return SegmentPrediction(
+            codes=codes,
+            target_codes=target,
+            motion=self.autoencoder.decode(codes, num_snippets),
+            num_snippets=num_snippets,
+            mu_posterior=torch.stack([o.mu_posterior for o in outputs], dim=1),
+            logvar_posterior=torch.stack([o.logvar_posterior for o in outputs], dim=1),
+            mu_prior=torch.stack([o.mu_prior for o in outputs], dim=1),
+            logvar_prior=torch.stack([o.logvar_prior for o in outputs], dim=1),
+        )
+
+    def _losses(self, predictions: list[SegmentPrediction], batches: list[SegmentBatch],
+                transition: torch.Tensor) -> GeneratorLosses:
+        # One masked mean over both segments, as the official code averages over the pair.
+        code_valid = torch.cat([length_mask(p.num_snippets, p.codes.shape[1]) for p in predictions], dim=1)
+        frame_valid = torch.cat(
+            [length_mask(p.num_snippets * self.config.unit_length, p.motion.shape[1]) for p in predictions], dim=1
+        )
+        target_motion = torch.cat(
+            [b.motion[:, : p.motion.shape[1]].to(p.motion) for p, b in zip(predictions, batches, strict=True)], dim=1
+        )
+
+        def cat(name: str) -> torch.Tensor:
+            return torch.cat([getattr(p, name) for p in predictions], dim=1)
+
+        code = masked_smooth_l1(cat("codes"), cat("target_codes"), code_valid)
+        motion = masked_smooth_l1(cat("motion"), target_motion, frame_valid)
+        kl = gaussian_kl(cat("mu_posterior"), cat("logvar_posterior"), cat("mu_prior"), cat("logvar_prior"),
+                         code_valid)
+        return combine_losses(code, motion, kl, transition, self.config)
+
+    def _draw_teacher_forcing(self, override: bool | None) -> bool:
+        if override is not None:
+            return bool(override)
+        return bool(torch.rand(()) < self.config.teacher_forcing_ratio)
+
+    # Inference -----------------------------------------------------------------------------
+
+    @torch.no_grad()
+    def generate_segment(self, texts: Sequence[str], num_snippets: int | Sequence[int] | torch.Tensor,
+                         prev_texts: Sequence[str] | None = None, prev_codes: torch.Tensor | None = None,
+                         prev_lengths: torch.Tensor | None = None, tagged_texts: Sequence[str] | None = None,
+                         generator: torch.Generator | None = None, sample: bool = True) -> GeneratedSegment:
+        """Generate one segment per text (batched) after ``prev_texts`` / ``prev_codes`` (None: first segment).
+
+        ``num_snippets`` is an int or one count per text (frames = 4 × count). Latents come from the
+        prior with ε drawn on the CPU from ``generator`` (a CPU ``torch.Generator``), so a seed gives
+        the same motion on any device; ``sample=False`` uses the prior mean. Call ``eval()`` first:
+        in training mode the transition transformer's dropout is active.
+        """
+        texts = list(texts)
+        batch = len(texts)
+        if batch == 0:
+            raise InputError("expected at least one text")
+        device, dtype = self._device_dtype()
+        counts = self._check_num_snippets(num_snippets, batch).to(device)
+        cond = self.condition(texts, prev_texts, tagged_texts)
+        start = self.start_codes(batch, prev_codes, prev_lengths).to(dtype)
+        steps = int(counts.max())
+        positions = self.vae.positional_terms(counts, steps).to(dtype)
+        noise = None
+        if sample:
+            noise = torch.randn(steps, batch, self.config.latent_dim, generator=generator).to(device, dtype)
+        codes = self._rollout_sample(cond, start, positions, noise, steps)
+        codes = codes * length_mask(counts, steps).unsqueeze(-1).to(dtype)
+        motion = self.autoencoder.decode(codes, counts)
+        motion = motion * length_mask(counts * self.config.unit_length, motion.shape[1]).unsqueeze(-1).to(dtype)
+        return GeneratedSegment(codes=codes, motion=motion, num_snippets=counts)
+
+    def _rollout_sample(self, cond: TextConditioning, start: torch.Tensor, positions: torch.Tensor,
+                        noise: torch.Tensor | None, steps: int) -> torch.Tensor:
+        # Hot loop: bind everything once, no per-step allocations beyond the networks' own.
+        fusion, step, memory = self.fusion, self.vae.sample_step, cond.memory
+        prior_hidden = self.vae.prior.initial_hidden(cond.global_feature)
+        generator_hidden = self.vae.generator.initial_hidden(cond.global_feature)
+        query = cond.global_feature
+        num_start = start.shape[1]
+        gate = start[:, 0]
+        codes = []
+        for t in range(steps):
+            fused = fusion(query, memory)
+            code, prior_hidden, generator_hidden = step(
+                gate, fused, prior_hidden, generator_hidden, positions[t], None if noise is None else noise[t]
+            )
+            codes.append(code)
+            query = generator_hidden[-1]
+            gate = start[:, t + 1] if t + 1 < num_start else code
+        return torch.stack(codes, dim=1)
+
+    # Checks --------------------------------------------------------------------------------
+
+    def _text_cache(self) -> FrozenTextFeatureCache:
+        if self.text_features is None:
+            raise InputError(
+                "no frozen text features attached: call attach_text_features(build_text_feature_cache(config))"
+            )
+        return self.text_features
+
+    def _device_dtype(self) -> tuple[torch.device, torch.dtype]:
+        weight = self.fusion.query_proj.weight
+        return weight.device, weight.dtype
+
+    def _check_batch(self, batch: SegmentBatch) -> None:
+        if batch.motion.shape[-1] != self.config.feature_dim:
+            raise InputError(
+                f"segment motion must have {self.config.feature_dim} features, got {batch.motion.shape[-1]}"
+            )
+        limit = self._max_snippets_per_segment() * self.config.unit_length
+        if self.config.mode != "t2m_joint" and int(batch.lengths.max()) > limit:
+            raise InputError(f"segments are at most {limit} frames, got {int(batch.lengths.max())}")
+
+    def _max_snippets_per_segment(self) -> int:
+        # A joined pair is generated as one motion of up to two segments.
+        return self.config.max_snippets * (2 if self.config.mode == "t2m_joint" else 1)
+
+    def _check_num_snippets(self, num_snippets: int | Sequence[int] | torch.Tensor, batch: int) -> torch.Tensor:
+        if isinstance(num_snippets, int) and not isinstance(num_snippets, bool):
+            counts = torch.full((batch,), num_snippets, dtype=torch.int64)
+        else:
+            counts = torch.as_tensor(num_snippets).cpu()
+            if counts.dtype.is_floating_point or counts.dtype == torch.bool or counts.shape != (batch,):
+                raise InputError(f"num_snippets must be an int or {batch} integer counts, got {num_snippets!r}")
+            counts = counts.to(torch.int64)
+        limit = self._max_snippets_per_segment()
+        if bool((counts < 1).any()) or bool((counts > limit).any()):
+            raise InputError(f"num_snippets must be in [1, {limit}] (4 frames each), got {counts.tolist()}")
+        return counts
+
+    def _check_history(self, prev_codes: torch.Tensor, prev_lengths: torch.Tensor | None,
+                       batch: int) -> tuple[torch.Tensor, torch.Tensor]:
+        if prev_codes.ndim != 3 or prev_codes.shape[0] != batch or prev_codes.shape[2] != self.config.code_dim:
+            raise InputError(
+                f"prev_codes must have shape ({batch}, N, {self.config.code_dim}), got {tuple(prev_codes.shape)}"
+            )
+        device, dtype = self._device_dtype()
+        prev_codes = prev_codes.to(device, dtype)
+        if prev_lengths is None:
+            prev_lengths = torch.full((batch,), prev_codes.shape[1], dtype=torch.int64)
+        prev_lengths = prev_lengths.to(device, torch.int64)
+        if prev_lengths.shape != (batch,) or bool((prev_lengths < 1).any()) or bool(
+            (prev_lengths > prev_codes.shape[1]).any()
+        ):
+            raise InputError(f"prev_lengths must be {batch} counts in [1, {prev_codes.shape[1]}]")
+        return prev_codes, prev_lengths
+
+
+def _join_segments(first: SegmentBatch, second: SegmentBatch) -> SegmentBatch:
+    """T2M-Joint's training sample: texts joined with a comma, motions concatenated per sample."""
+    device = first.motion.device
+    len_a, len_b = first.lengths.to(device), second.lengths.to(device)
+    total = len_a + len_b
+    t = torch.arange(int(total.max()), device=device).unsqueeze(0)  # (1, T)
+    from_a = t < len_a.unsqueeze(1)
+    index_a = t.clamp(max=first.motion.shape[1] - 1).expand(len(first.texts), -1)
+    index_b = (t - len_a.unsqueeze(1)).clamp(0, second.motion.shape[1] - 1)
+    motion_b = second.motion.to(first.motion)
+    gathered_a = torch.gather(first.motion, 1, index_a.unsqueeze(-1).expand(-1, -1, first.motion.shape[-1]))
+    gathered_b = torch.gather(motion_b, 1, index_b.unsqueeze(-1).expand(-1, -1, motion_b.shape[-1]))
+    motion = torch.where(from_a.unsqueeze(-1), gathered_a, gathered_b)
+    motion = motion * (t < total.unsqueeze(1)).unsqueeze(-1).to(motion.dtype)
+    tagged = None
+    if first.tagged_texts is not None and second.tagged_texts is not None:
+        tagged = [join_texts(a, b, tagged=True) for a, b in zip(first.tagged_texts, second.tagged_texts, strict=True)]
+    texts = [join_texts(a, b) for a, b in zip(first.texts, second.texts, strict=True)]
+    return SegmentBatch(texts=texts, motion=motion, lengths=total, tagged_texts=tagged)

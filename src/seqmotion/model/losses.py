@@ -1,0 +1,70 @@
+"""Training losses of the generator, paper §3.4, Eq. 5-6.
+
+    L = λ_code L_rec^code + λ_mot L_rec^mot + λ_KL L_KL + λ_Trans L_Trans                  (6)
+    L_Trans = || M̂_i^1 - M̂_{i-1}^{T_{i-1}} ||                                             (5)
+
+Like the official code, the reconstruction and transition terms are SmoothL1 (β = 1) rather than
+the plain L1 that Eq. 5 writes, all in normalised 263-d feature space, and the KL is
+KL(posterior || prior) summed over the latent dims and averaged over steps. Defaults: λ_code =
+λ_mot = 1, λ_KL = 0.01, λ_Trans = 0.1 ("LV1LT1LK001LA01").
+
+Deliberate change: padded steps / frames are left out by a mask, and every term is a mean over
+the real entries. The official code copies the target into the padded part (zero loss there) but
+still divides by the padded size, so short samples weigh less, and its KL includes padded steps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torch import nn
+
+from seqmotion.model.config import ModelConfig
+
+
+def masked_smooth_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """SmoothL1 (β = 1) averaged over the entries of the (B, T) positions where ``valid`` is True."""
+    per_position = nn.functional.smooth_l1_loss(prediction, target, reduction="none").mean(dim=-1)
+    return _masked_mean(per_position, valid)
+
+
+def gaussian_kl(mu_q: torch.Tensor, logvar_q: torch.Tensor, mu_p: torch.Tensor, logvar_p: torch.Tensor,
+                valid: torch.Tensor) -> torch.Tensor:
+    """KL(N(μ_q, σ_q²) || N(μ_p, σ_p²)) summed over the last dim, averaged over valid (B, T) steps."""
+    kl = 0.5 * (logvar_p - logvar_q) + (logvar_q.exp() + (mu_q - mu_p).pow(2)) / (2 * logvar_p.exp()) - 0.5
+    return _masked_mean(kl.sum(dim=-1), valid)
+
+
+def transition_loss(previous_last_frame: torch.Tensor, next_first_frame: torch.Tensor) -> torch.Tensor:
+    """Eq. 5 as the official code: SmoothL1 between the previous segment's last frame and the next's first."""
+    return nn.functional.smooth_l1_loss(next_first_frame, previous_last_frame)
+
+
+def _masked_mean(values: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    weights = valid.to(values.dtype)
+    return (values * weights).sum() / weights.sum().clamp_min(1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class GeneratorLosses:
+    """The four terms of Eq. 6 and their weighted sum (``total`` is what to backpropagate)."""
+
+    total: torch.Tensor
+    code: torch.Tensor
+    motion: torch.Tensor
+    kl: torch.Tensor
+    transition: torch.Tensor
+
+    def as_floats(self) -> dict[str, float]:
+        """Plain numbers for logging: loss, loss_code, loss_motion, loss_kl, loss_transition."""
+        return {("loss" if f.name == "total" else f"loss_{f.name}"): float(getattr(self, f.name).detach())
+                for f in dataclasses.fields(self)}
+
+
+def combine_losses(code: torch.Tensor, motion: torch.Tensor, kl: torch.Tensor, transition: torch.Tensor,
+                   config: ModelConfig) -> GeneratorLosses:
+    """Weighted sum of Eq. 6 with the config's λ weights."""
+    total = (config.lambda_code * code + config.lambda_motion * motion + config.lambda_kl * kl
+             + config.lambda_trans * transition)
+    return GeneratorLosses(total=total, code=code, motion=motion, kl=kl, transition=transition)

@@ -1,0 +1,246 @@
+"""SequentialMotionGenerator: training forward on pairs, generation, modes and ablation switches."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+from safetensors.torch import load_file, save_file
+
+from model_fakes import TEXTS_A, TEXTS_B, random_pair, tiny_model
+from seqmotion.errors import InputError
+from seqmotion.model import SegmentBatch, SequentialMotionGenerator
+from seqmotion.model.generator import _join_segments
+from seqmotion.model.losses import transition_loss
+
+
+def _forward(model: SequentialMotionGenerator, a: SegmentBatch, b: SegmentBatch, seed: int = 0, **kwargs):
+    torch.manual_seed(seed)  # posterior noise and teacher-forcing draws
+    return model.forward_pair(a, b, **kwargs)
+
+
+def test_forward_pair_shapes_and_losses() -> None:
+    model = tiny_model()
+    a, b = random_pair()
+    out = _forward(model, a, b)
+    assert out.first.codes.shape == out.first.target_codes.shape == (3, 6, 16)
+    assert out.first.motion.shape == (3, 24, 263) and out.second.motion.shape == (3, 20, 263)
+    assert out.second.mu_prior.shape == (3, 5, 8) and out.first.num_snippets.tolist() == [6, 4, 2]
+    floats = out.losses.as_floats()
+    assert set(floats) == {"loss", "loss_code", "loss_motion", "loss_kl", "loss_transition"}
+    assert all(v > 0 for v in floats.values())
+    expected = out.losses.code + out.losses.motion + 0.01 * out.losses.kl + 0.1 * out.losses.transition
+    assert torch.isclose(out.loss, expected)
+    # Eq. 5 ties A's last real frame to B's first frame.
+    last_a = out.first.motion[torch.arange(3), a.lengths - 1]
+    assert torch.isclose(out.losses.transition, transition_loss(last_a, out.second.motion[:, 0]))
+
+
+def test_padding_in_the_batch_does_not_change_the_losses() -> None:
+    model = tiny_model().eval()
+    a, b = random_pair()
+    reference = _forward(model, a, b, teacher_forcing=False).losses.as_floats()
+    noisy_a = SegmentBatch(a.texts, a.motion + 3.0 * (torch.arange(24)[None, :, None] >= a.lengths[:, None, None]),
+                           a.lengths)
+    # Extra padded frames at the end, too.
+    longer_b = SegmentBatch(b.texts, torch.cat([b.motion, torch.randn(3, 8, 263)], dim=1), b.lengths)
+    changed = _forward(model, noisy_a, longer_b, teacher_forcing=False).losses.as_floats()
+    assert changed == pytest.approx(reference, rel=1e-5, abs=1e-6)
+
+
+def test_one_optimiser_step_at_a_time_overfits_a_batch() -> None:
+    model = tiny_model(seed=3)
+    a, b = random_pair(seed=3)
+    optimiser = torch.optim.Adam(model.parameter_groups(lr=3e-3, decoder_lr_scale=1.0))
+    torch.manual_seed(0)
+    history = []
+    for _ in range(40):
+        out = model.forward_pair(a, b)
+        optimiser.zero_grad()
+        out.loss.backward()
+        optimiser.step()
+        history.append(out.loss.item())
+    assert sum(history[-5:]) / 5 < 0.7 * sum(history[:5]) / 5
+
+
+def test_frozen_encoder_gets_no_gradient_and_decoder_has_its_own_rate() -> None:
+    model = tiny_model()
+    groups = model.parameter_groups(lr=2e-4)
+    assert groups[1]["lr"] == pytest.approx(2e-5)
+    grouped = {id(p) for g in groups for p in g["params"]}
+    assert not any(id(p) in grouped for p in model.autoencoder.encoder.parameters())
+    assert {id(p) for p in groups[1]["params"]} == {id(p) for p in model.autoencoder.decoder.parameters()}
+    _forward(model, *random_pair()).loss.backward()
+    assert all(p.grad is None for p in model.autoencoder.encoder.parameters())
+    assert model.transition.tokens.grad is not None and model.transition.tokens.grad.abs().sum() > 0
+
+
+def test_teacher_forcing_is_one_draw_per_segment(monkeypatch) -> None:
+    model = tiny_model().eval()
+    a, b = random_pair()
+    forced = _forward(model, a, b, teacher_forcing=True)
+    free = _forward(model, a, b, teacher_forcing=False)
+    assert not torch.allclose(forced.second.codes, free.second.codes)
+    draws = []
+    original = model._draw_teacher_forcing
+    monkeypatch.setattr(model, "_draw_teacher_forcing", lambda override: draws.append(original(override)) or draws[-1])
+    _forward(model, a, b)
+    assert len(draws) == 2  # one per segment of the pair, each a plain bool for the whole batch
+    assert all(isinstance(d, bool) for d in draws)
+    torch.manual_seed(0)
+    rate = sum(original(None) for _ in range(4000)) / 4000
+    assert rate == pytest.approx(0.4, abs=0.03)
+    model.config = dataclasses.replace(model.config, teacher_forcing_ratio=1.0)
+    assert all(original(None) for _ in range(50))
+    model.config = dataclasses.replace(model.config, teacher_forcing_ratio=0.0)
+    assert not any(original(None) for _ in range(50))
+
+
+def _generate(model, texts=("walk forward", "sit down"), counts=(5, 3), seed=0, **kwargs):
+    return model.generate_segment(list(texts), list(counts), generator=torch.Generator().manual_seed(seed), **kwargs)
+
+
+def test_generation_shapes_and_seeded_determinism() -> None:
+    model = tiny_model().eval()
+    first = _generate(model)
+    assert first.codes.shape == (2, 5, 16) and first.motion.shape == (2, 20, 263)
+    assert torch.equal(first.motion[1, 12:], torch.zeros(8, 263))  # past the second text's 3 snippets
+    assert torch.equal(_generate(model).motion, first.motion)
+    assert not torch.allclose(_generate(model, seed=1).motion, first.motion)
+    follow = model.generate_segment(["turn left", "stand up"], 4, prev_texts=["walk forward", "sit down"],
+                                    prev_codes=first.codes, prev_lengths=first.num_snippets)
+    assert follow.motion.shape == (2, 16, 263)
+
+
+def test_batched_generation_equals_one_at_a_time() -> None:
+    model = tiny_model().eval()
+    texts, counts = ["a person walks forward slowly", "sit"], [6, 2]
+    batched = model.generate_segment(texts, counts, sample=False)
+    for i in range(2):
+        alone = model.generate_segment(texts[i : i + 1], counts[i], sample=False)
+        assert torch.allclose(batched.motion[i, : 4 * counts[i]], alone.motion[0], atol=1e-5)
+
+
+def _continuation(model, prev_texts, prev_codes, prev_lengths):
+    return model.generate_segment(["he sits down", "jump"], [4, 4], prev_texts=prev_texts, prev_codes=prev_codes,
+                                  prev_lengths=prev_lengths, sample=False).motion
+
+
+def _histories():
+    torch.manual_seed(5)
+    return torch.randn(2, 6, 16), torch.tensor([6, 3]), torch.randn(2, 6, 16)
+
+
+def test_l2g_switch_decides_whether_the_previous_text_matters() -> None:
+    codes, lengths, _ = _histories()
+    with_l2g = tiny_model().eval()
+    assert not torch.allclose(_continuation(with_l2g, ["walk", "run"], codes, lengths),
+                              _continuation(with_l2g, ["crawl", "kneel"], codes, lengths))
+    without = tiny_model(use_l2g=False).eval()
+    assert not hasattr(without, "previous_text_projection")
+    assert torch.equal(_continuation(without, ["walk", "run"], codes, lengths),
+                       _continuation(without, ["crawl", "kneel"], codes, lengths))
+    _forward(without, *random_pair()).loss.backward()  # still trains
+
+
+def test_transition_switch_decides_whether_the_previous_motion_matters() -> None:
+    codes, lengths, other = _histories()
+    with_module = tiny_model().eval()
+    assert not torch.allclose(_continuation(with_module, ["walk", "run"], codes, lengths),
+                              _continuation(with_module, ["walk", "run"], other, lengths))
+    without = tiny_model(use_transition_module=False).eval()
+    assert without.transition is None
+    start = without.start_codes(2, codes, lengths)
+    assert start.shape == (2, 1, 16) and torch.allclose(start[0, 0], without.mean_pose_code())
+    assert torch.equal(_continuation(without, ["walk", "run"], codes, lengths),
+                       _continuation(without, ["walk", "run"], other, lengths))
+
+
+@pytest.mark.parametrize("num_tokens", [1, 2, 3, 5])
+def test_number_of_transition_tokens(num_tokens: int) -> None:
+    model = tiny_model(num_trans_tokens=num_tokens)
+    codes, lengths, _ = _histories()
+    assert model.start_codes(2, codes, lengths).shape == (2, num_tokens, 16)
+    assert model.start_codes(2).shape == (2, num_tokens, 16)  # first segment: over the mean-pose code
+    out = _forward(model, *random_pair())
+    assert torch.isfinite(out.loss)
+    model.eval()
+    assert _generate(model, counts=(num_tokens + 1, 1)).codes.shape == (2, num_tokens + 1, 16)
+
+
+def test_t2m_baseline_ignores_all_history() -> None:
+    codes, lengths, other = _histories()
+    model = tiny_model(mode="t2m").eval()
+    reference = _continuation(model, ["walk", "run"], codes, lengths)
+    assert torch.equal(_continuation(model, ["crawl", "kneel"], other, lengths), reference)
+    assert torch.equal(_continuation(model, None, None, None), reference)
+    out = _forward(model, *random_pair())
+    assert torch.isclose(out.loss, out.losses.code + out.losses.motion + 0.01 * out.losses.kl)
+
+
+def test_compulsion_code_starts_from_the_previous_last_code() -> None:
+    codes, lengths, _ = _histories()
+    model = tiny_model(mode="compulsion_code").eval()
+    start = model.start_codes(2, codes, lengths)
+    assert torch.equal(start[:, 0], codes[torch.arange(2), lengths - 1])
+    reference = _continuation(model, ["walk", "run"], codes, lengths)
+    earlier_changed = codes.clone()
+    earlier_changed[:, 0] += 1.0
+    assert torch.equal(_continuation(model, ["walk", "run"], earlier_changed, lengths), reference)
+    last_changed = codes.clone()
+    last_changed[0, 5] += 1.0
+    assert not torch.allclose(_continuation(model, ["walk", "run"], last_changed, lengths)[0], reference[0])
+    assert torch.allclose(model.start_codes(2)[:, 0], model.mean_pose_code().expand(2, -1))
+    _forward(model, *random_pair()).loss.backward()
+
+
+def test_t2m_joint_trains_on_the_joined_pair() -> None:
+    a, b = random_pair()
+    joint = _join_segments(a, b)
+    assert joint.texts[0] == f"{TEXTS_A[0]}, {TEXTS_B[0]}"
+    assert joint.lengths.tolist() == [44, 28, 12] and joint.motion.shape == (3, 44, 263)
+    assert torch.equal(joint.motion[1, :16], a.motion[1, :16])
+    assert torch.equal(joint.motion[1, 16:28], b.motion[1, :12])
+    assert torch.equal(joint.motion[1, 28:], torch.zeros(16, 263))
+
+    model = tiny_model(mode="t2m_joint")
+    out = _forward(model, a, b)
+    assert out.second is None and out.first.codes.shape == (3, 11, 16)
+    assert float(out.losses.transition) == 0.0
+    out.loss.backward()
+    model.eval()
+    model.generate_segment(["sit down"], 4, prev_texts=["walk"])
+    assert model.text_features.token_encoder.encoded[-1] == "walk, sit down"
+    # Up to two segments' worth of snippets in one go.
+    assert model.generate_segment(["sit down"], 98, prev_texts=["walk"]).motion.shape == (1, 392, 263)
+
+
+def test_weights_round_trip_through_safetensors(tmp_path) -> None:
+    model = tiny_model(seed=1).eval()
+    state = model.state_dict()
+    assert not any("position" in k for k in state)  # derived tables are not stored
+    save_file({k: v.contiguous() for k, v in state.items()}, str(tmp_path / "model.safetensors"))
+    other = tiny_model(seed=2).eval()
+    other.load_state_dict(load_file(str(tmp_path / "model.safetensors")))
+    assert torch.equal(_generate(other).motion, _generate(model).motion)
+
+
+def test_bad_input_is_reported() -> None:
+    model = tiny_model().eval()
+    with pytest.raises(InputError, match=r"num_snippets must be in \[1, 49\]"):
+        model.generate_segment(["walk"], 50)
+    with pytest.raises(InputError, match="num_snippets"):
+        model.generate_segment(["walk", "run"], [3])
+    with pytest.raises(InputError, match="prev_codes must have shape"):
+        model.generate_segment(["walk"], 3, prev_codes=torch.randn(1, 4, 5))
+    with pytest.raises(InputError, match="multiples of 4"):
+        SegmentBatch(["walk"], torch.zeros(1, 8, 263), torch.tensor([6]))
+    with pytest.raises(InputError, match="batch sizes disagree"):
+        SegmentBatch(["walk", "run"], torch.zeros(1, 8, 263), torch.tensor([8]))
+    a, b = random_pair()
+    with pytest.raises(InputError, match="263 features"):
+        model.forward_pair(SegmentBatch(a.texts, a.motion[..., :259], a.lengths), b)
+    bare = SequentialMotionGenerator(model.config)
+    with pytest.raises(InputError, match="no frozen text features"):
+        bare.generate_segment(["walk"], 3)

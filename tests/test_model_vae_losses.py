@@ -1,0 +1,86 @@
+"""Temporal VAE cells and the losses of Eq. 5-6."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+
+from seqmotion.model import ModelConfig
+from seqmotion.model.losses import combine_losses, gaussian_kl, masked_smooth_l1, transition_loss
+from seqmotion.model.vae import TemporalVAE, reparameterize
+
+
+def test_vae_step_shapes_and_state() -> None:
+    torch.manual_seed(0)
+    cfg = ModelConfig.preset("tiny")
+    vae = TemporalVAE(cfg)
+    batch, c, a, z, h = 3, cfg.code_dim, cfg.att_dim, cfg.latent_dim, cfg.hidden_dim
+    state = vae.initial_state(torch.randn(batch, h), with_posterior=True)
+    positions = vae.positional_terms(torch.tensor([5, 2, 1]), 5)
+    assert positions.shape == (5, batch, h)
+    # tta counts down to 1 on a sample's last step, then stays 0.
+    assert torch.equal(positions[1, 1], vae.position_table[1]) and torch.equal(positions[4, 1], vae.position_table[0])
+    step = vae.train_step(torch.randn(batch, c), torch.randn(batch, c), torch.randn(batch, a), state,
+                          positions[0], torch.randn(batch, z))
+    assert step.code.shape == (batch, c)
+    assert step.mu_prior.shape == step.logvar_posterior.shape == (batch, z)
+    assert step.state.query.shape == (batch, h) and step.state.posterior is not None
+    code, prior_h, gen_h = vae.sample_step(torch.randn(batch, c), torch.randn(batch, a), state.prior,
+                                           state.generator, positions[0], None)
+    assert code.shape == (batch, c) and len(prior_h) == len(gen_h) == cfg.num_gru_layers
+
+
+def test_stacked_layers_feed_each_other() -> None:
+    cfg = dataclasses.replace(ModelConfig.preset("tiny"), num_gru_layers=2)
+    torch.manual_seed(0)
+    vae = TemporalVAE(cfg)
+    state = vae.initial_state(torch.randn(2, cfg.hidden_dim), with_posterior=False)
+    x = torch.randn(2, cfg.code_dim + cfg.att_dim)
+    position = torch.zeros(2, cfg.hidden_dim)
+    _, _, hidden = vae.prior(x, state.prior, position)
+    first = vae.prior.cells[0](vae.prior.embed(x), state.prior[0])
+    assert torch.allclose(hidden[0], first)
+    assert torch.allclose(hidden[1], vae.prior.cells[1](first, state.prior[1]))
+
+
+def test_reparameterize_uses_the_given_noise() -> None:
+    mu, logvar, noise = torch.tensor([1.0, -2.0]), torch.log(torch.tensor([4.0, 0.25])), torch.tensor([0.5, 2.0])
+    assert torch.allclose(reparameterize(mu, logvar, noise), torch.tensor([2.0, -1.0]))
+
+
+def test_kl_matches_torch_distributions_and_ignores_padding() -> None:
+    torch.manual_seed(0)
+    mu_q, lv_q, mu_p, lv_p = (torch.randn(2, 4, 3) for _ in range(4))
+    valid = torch.tensor([[True, True, True, True], [True, False, False, False]])
+    q = torch.distributions.Normal(mu_q, (0.5 * lv_q).exp())
+    p = torch.distributions.Normal(mu_p, (0.5 * lv_p).exp())
+    per_step = torch.distributions.kl_divergence(q, p).sum(-1)
+    expected = per_step[valid].mean()
+    assert torch.allclose(gaussian_kl(mu_q, lv_q, mu_p, lv_p, valid), expected, atol=1e-6)
+    assert float(gaussian_kl(mu_q, lv_q, mu_q, lv_q, valid)) == 0.0
+
+
+def test_masked_smooth_l1_is_smooth_l1_over_valid_entries() -> None:
+    pred, target = torch.zeros(2, 3, 4), torch.zeros(2, 3, 4)
+    pred[0, 0] = 0.5  # quadratic zone: 0.5 * 0.25 = 0.125 per entry
+    pred[0, 1] = 3.0  # linear zone: 3 - 0.5 = 2.5
+    pred[1, 2] = 100.0  # padded: ignored
+    valid = torch.tensor([[True, True, True], [True, True, False]])
+    assert torch.isclose(masked_smooth_l1(pred, target, valid), torch.tensor((0.125 + 2.5) / 5))
+
+
+def test_transition_loss_is_zero_only_for_matching_frames() -> None:
+    last = torch.randn(4, 263)
+    assert float(transition_loss(last, last.clone())) == 0.0
+    assert torch.isclose(transition_loss(last, last + 0.2), torch.tensor(0.5 * 0.2**2))
+
+
+def test_loss_weights_of_equation_6() -> None:
+    cfg = ModelConfig.preset("tiny")
+    one = torch.tensor(1.0)
+    losses = combine_losses(one, 2 * one, 3 * one, 4 * one, cfg)
+    assert torch.isclose(losses.total, torch.tensor(1 + 2 + 0.01 * 3 + 0.1 * 4))
+    no_trans = combine_losses(one, 2 * one, 3 * one, 4 * one, dataclasses.replace(cfg, lambda_trans=0.0))
+    assert torch.isclose(no_trans.total, torch.tensor(3.03))
+    assert losses.as_floats()["loss_transition"] == 4.0
