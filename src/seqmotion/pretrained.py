@@ -1,0 +1,65 @@
+"""The folder a trained model lives in: what files it holds and how to find it.
+
+Training writes, and :class:`~seqmotion.pipeline.SequentialMotionPipeline` reads, one folder::
+
+    MODEL_DIR/
+      model_config.json          ModelConfig (versioned)
+      normalizer.safetensors     mean / std the features were normalised with (263,)
+      autoencoder.safetensors    stage 1: motion autoencoder
+      generator.safetensors      stage 2: the full generator (autoencoder included, fine-tuned decoder)
+      length.safetensors         stage 3: text-to-length estimator (optional)
+      train_<stage>.json         how each stage was trained (config, data, wall time, command)
+
+The shipped default model is such a folder inside the package (``assets/default``), so
+``"default"`` works offline on a fresh install.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import torch
+
+from seqmotion.errors import CheckpointError
+from seqmotion.representation import Normalizer
+from seqmotion.training.checkpoint import load_weights, save_weights
+
+MODEL_CONFIG_FILE = "model_config.json"
+NORMALIZER_FILE = "normalizer.safetensors"
+AUTOENCODER_FILE = "autoencoder.safetensors"
+GENERATOR_FILE = "generator.safetensors"
+LENGTH_FILE = "length.safetensors"
+DEFAULT_NAME = "default"
+
+
+def default_model_dir() -> Path:
+    return Path(__file__).resolve().parent / "assets" / DEFAULT_NAME
+
+
+def resolve_model_dir(name_or_path: str | os.PathLike[str]) -> Path:
+    """``"default"`` -> the shipped model; anything else is a folder that must hold a model config."""
+    path = default_model_dir() if str(name_or_path) == DEFAULT_NAME else Path(name_or_path)
+    if not path.is_dir():
+        hint = " (the shipped default is missing from this install)" if str(name_or_path) == DEFAULT_NAME else ""
+        raise CheckpointError(f"model folder not found: {path}{hint}")
+    if not (path / MODEL_CONFIG_FILE).is_file():
+        raise CheckpointError(f"{path} is not a seqmotion model folder: {MODEL_CONFIG_FILE} is missing")
+    return path
+
+
+def save_normalizer(model_dir: str | os.PathLike[str], normalizer: Normalizer) -> None:
+    save_weights(Path(model_dir) / NORMALIZER_FILE, {
+        "mean": torch.tensor(normalizer.mean.copy(), dtype=torch.float64),
+        "std": torch.tensor(normalizer.std.copy(), dtype=torch.float64),
+    })
+
+
+def load_normalizer(model_dir: str | os.PathLike[str]) -> Normalizer:
+    tensors = load_weights(Path(model_dir) / NORMALIZER_FILE)
+    if set(tensors) != {"mean", "std"}:
+        raise CheckpointError(f"{Path(model_dir) / NORMALIZER_FILE} must hold exactly 'mean' and 'std'")
+    try:
+        return Normalizer(tensors["mean"].numpy(), tensors["std"].numpy())
+    except Exception as exc:  # InputError from validation: wrong shape, zero std, NaN
+        raise CheckpointError(f"bad normaliser in {model_dir}: {exc}") from exc
