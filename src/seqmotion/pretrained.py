@@ -21,7 +21,7 @@ from pathlib import Path
 
 import torch
 
-from seqmotion.errors import CheckpointError
+from seqmotion.errors import CheckpointError, InputError
 from seqmotion.representation import Normalizer
 from seqmotion.training.checkpoint import load_weights, save_weights
 
@@ -61,5 +61,5 @@ def load_normalizer(model_dir: str | os.PathLike[str]) -> Normalizer:
         raise CheckpointError(f"{Path(model_dir) / NORMALIZER_FILE} must hold exactly 'mean' and 'std'")
     try:
         return Normalizer(tensors["mean"].numpy(), tensors["std"].numpy())
-    except Exception as exc:  # InputError from validation: wrong shape, zero std, NaN
+    except InputError as exc:  # wrong shape, zero std, NaN
         raise CheckpointError(f"bad normaliser in {model_dir}: {exc}") from exc
