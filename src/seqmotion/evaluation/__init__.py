@@ -1,0 +1,1 @@
+"""Evaluation: transition metrics and context checks that use the corpus's structured labels."""

@@ -1,0 +1,144 @@
+"""Did the motion do what the *previous* text implied? Checks from joints and corpus labels.
+
+The built-in corpus stores a structured label for every segment (family, side, body state
+before and after). Two kinds of segment can only be right if the model used the previous
+text (the paper's motivating case):
+
+* **state-dependent**: the body state carries over or changes ("wave" while seated, "walk"
+  after sitting, which needs standing up first). Checked from the pose at the segment's end:
+  pelvis height, knee height and thigh angle classify standing / sitting / kneeling /
+  crouching / lying.
+* **other hand**: "now with the other hand" names no side; the right wrist is the one that
+  moves more relative to the body, and it must be the opposite of the previous text's side.
+
+The same checks run on the real motions first; their accuracy there says how much to trust
+the checker (it should be near 1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from seqmotion import skeleton as sk
+from seqmotion.synth.labels import BodyState, Reference, SegmentLabel, Side
+
+_J = sk.JOINT_INDEX
+# Frames at the end of a segment whose median pose decides its final state.
+STATE_WINDOW = 8
+
+# Pose thresholds (metres, degrees), chosen from the corpus's real motions (see the tests).
+LYING_MAX_PELVIS = 0.32
+STANDING_MIN_PELVIS = 0.72
+KNEELING_MAX_KNEE = 0.16
+SITTING_MAX_THIGH_TILT_DEG = 35.0
+
+
+def classify_state(joints: np.ndarray) -> BodyState:
+    """Body state of a short window of poses (W, 22, 3), from its median pose."""
+    pose = np.median(joints, axis=0)
+    pelvis = pose[_J["pelvis"], 1]
+    if pelvis < LYING_MAX_PELVIS:
+        return BodyState.LYING
+    if pelvis > STANDING_MIN_PELVIS:
+        return BodyState.STANDING
+    knees = min(pose[_J["left_knee"], 1], pose[_J["right_knee"], 1])
+    if knees < KNEELING_MAX_KNEE:
+        return BodyState.KNEELING
+    tilts = []
+    for hip, knee in (("left_hip", "left_knee"), ("right_hip", "right_knee")):
+        thigh = pose[_J[knee]] - pose[_J[hip]]
+        tilts.append(np.degrees(np.arctan2(-thigh[1], np.linalg.norm(thigh[[0, 2]]))))
+    # Seated thighs are near horizontal; crouched thighs point steeply down to the knees
+    # only when the pelvis is high, and up from them (negative tilt) when it is low.
+    return BodyState.SITTING if max(abs(t) for t in tilts) < SITTING_MAX_THIGH_TILT_DEG else BodyState.CROUCHING
+
+
+def wrist_activity(joints: np.ndarray) -> tuple[float, float]:
+    """Path length (m) of the left and right wrist relative to the pelvis and its heading.
+
+    Relative to the pelvis so a walk's translation doesn't count; the horizontal heading is
+    removed with the hip line so turning in place doesn't either.
+    """
+    hips = joints[:, _J["left_hip"]] - joints[:, _J["right_hip"]]
+    yaw = np.arctan2(hips[:, 2], hips[:, 0])
+    cos, sin = np.cos(-yaw), np.sin(-yaw)
+    result = []
+    for wrist in ("left_wrist", "right_wrist"):
+        rel = joints[:, _J[wrist]] - joints[:, _J["pelvis"]]
+        x = cos * rel[:, 0] - sin * rel[:, 2]
+        z = sin * rel[:, 0] + cos * rel[:, 2]
+        local = np.stack((x, rel[:, 1], z), axis=-1)
+        result.append(float(np.linalg.norm(np.diff(local, axis=0), axis=-1).sum()))
+    return result[0], result[1]
+
+
+def moving_side(joints: np.ndarray) -> Side:
+    left, right = wrist_activity(joints)
+    return Side.LEFT if left > right else Side.RIGHT
+
+
+def is_state_dependent(label: SegmentLabel) -> bool:
+    """The right performance depends on the state left by the previous segments.
+
+    True when the segment starts outside the default standing state (a seated wave, standing
+    up from a chair) or needs a transition first because of that state (``prelude``). A plain
+    "sit down" from standing is decided by its own text and is not counted.
+    """
+    return label.prelude is not None or label.state_before != BodyState.STANDING
+
+
+@dataclasses.dataclass(frozen=True)
+class ContextResult:
+    """Per-kind counts of correct context-dependent segments."""
+
+    state_correct: int = 0
+    state_total: int = 0
+    side_correct: int = 0
+    side_total: int = 0
+
+    @property
+    def total(self) -> int:
+        return self.state_total + self.side_total
+
+    @property
+    def accuracy(self) -> float:
+        return (self.state_correct + self.side_correct) / self.total if self.total else float("nan")
+
+    def __add__(self, other: ContextResult) -> ContextResult:
+        pairs = zip(dataclasses.astuple(self), dataclasses.astuple(other), strict=True)
+        return ContextResult(*(a + b for a, b in pairs))
+
+    def as_dict(self) -> dict[str, float]:
+        return {
+            "state_accuracy": self.state_correct / self.state_total if self.state_total else float("nan"),
+            "state_segments": self.state_total,
+            "other_hand_accuracy": self.side_correct / self.side_total if self.side_total else float("nan"),
+            "other_hand_segments": self.side_total,
+            "context_accuracy": self.accuracy,
+        }
+
+
+def check_sequence(joints: np.ndarray, boundaries: Sequence[int], labels: Sequence[SegmentLabel]) -> ContextResult:
+    """Check every context-dependent segment of one continuous motion.
+
+    ``boundaries`` are the segments' first frames (the first is 0), ``labels`` their labels.
+    Segment 0 has no previous text, so it is never counted.
+    """
+    ends = [*boundaries[1:], len(joints)]
+    state_correct = state_total = side_correct = side_total = 0
+    for k in range(1, len(labels)):
+        label = labels[k]
+        start, end = boundaries[k], ends[k]
+        if end - start < STATE_WINDOW:
+            continue
+        segment = joints[start:end]
+        if label.reference == Reference.OTHER_HAND and label.side in (Side.LEFT, Side.RIGHT):
+            side_total += 1
+            side_correct += moving_side(segment) == label.side
+        elif is_state_dependent(label):
+            state_total += 1
+            state_correct += classify_state(segment[-STATE_WINDOW:]) == label.state_after
+    return ContextResult(state_correct, state_total, side_correct, side_total)
