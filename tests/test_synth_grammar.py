@@ -332,17 +332,21 @@ _STANDING_WORDS = {"standing", "stands", "stand", "stood"}
 
 @pytest.mark.parametrize("spec", [f for f in FAMILIES if f.category in (Category.UPPER_BODY, Category.LOWER_BODY)],
                          ids=lambda f: f.name)
-def test_the_body_state_is_named_when_not_standing(spec: Family) -> None:
+def test_the_body_state_is_named_only_sometimes_and_never_wrongly(spec: Family) -> None:
     rng = np.random.default_rng(8)
     for state in spec.states:
-        for _ in range(40):
+        named = 0
+        for _ in range(60):
             label = random_label(rng, spec, state_before=state, state_after=state, prelude=None)
             words = set(words_of(grammar.describe(label, None, rng, "test").text))
             if state is BodyState.STANDING:
                 assert not words & {"seated", "sitting", "kneeling", "crouching", "lying"}, (state, words)
             else:
-                assert words & _STATE_CUES[state], (state, words)
+                named += bool(words & _STATE_CUES[state])
                 assert not words & _STANDING_WORDS, (state, words)
+        if state is not BodyState.STANDING:
+            # Unnamed states make the text context dependent; named ones keep it readable alone.
+            assert 5 <= named <= 55, (state, named)
 
 
 @pytest.mark.parametrize("state", [BodyState.SITTING, BodyState.KNEELING, BodyState.CROUCHING])

@@ -75,7 +75,11 @@ class MentionRates:
     forward: float = 0.7  # forward is the default way to move, so it often goes unsaid
     distance: float = 0.6
     duration: float = 0.5
-    standing_state: float = 0.1  # "while standing"; other states are always named
+    standing_state: float = 0.1  # "while standing"
+    # A carried-over non-standing state is named only part of the time, so the same text
+    # ("a man waves") is seen seated and standing and only the previous text tells which
+    # (the paper's motivating case). Templates that name the state themselves always do.
+    other_state: float = 0.4
     state_prefix: float = 0.35  # "sitting on a chair, a man waves" rather than "... while seated"
     opener: float = 0.25  # "then", "next", ... when there is a previous segment
     digits: float = 0.3  # "4 times" rather than "four times"
@@ -1155,7 +1159,8 @@ def _state_phrase(ctx: _Context, template: _Template, body: list[_Piece],
     if (label.reference is not None or label.prelude is not None or template.names_state
             or label.spec.category not in (Category.UPPER_BODY, Category.LOWER_BODY)):
         return [], []
-    if ctx.state is BodyState.STANDING and ctx.rng.random() >= RATES.standing_state:
+    mention_rate = RATES.standing_state if ctx.state is BodyState.STANDING else RATES.other_state
+    if ctx.rng.random() >= mention_rate:
         return [], []
     if prefix_allowed and ctx.rng.random() < RATES.state_prefix:
         return _say_one_of(ctx, lx.STATE_PREFIXES[ctx.state]), []

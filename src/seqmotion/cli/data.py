@@ -1,0 +1,66 @@
+"""``seqmotion data``: build the built-in sequential corpus (``synth``) and look at it (``preview``)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from seqmotion.cli.options import add_output, add_seed, add_workers, positive_int
+
+# The generator and the renderer are imported when a data command runs, not when the parser
+# is built: every other command's parser is built too, and should not pay for (or break on)
+# the corpus generator.
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "data",
+        help="generate the built-in sequential text-motion corpus, or preview a corpus",
+        description="Generate the built-in sequential text-motion corpus (synth) or draw a few of its "
+        "sequences with their texts (preview).",
+    )
+    actions = parser.add_subparsers(dest="data_command", metavar="ACTION", required=True)
+
+    synth = actions.add_parser(
+        "synth",
+        help="generate the corpus into a folder",
+        description="Generate the built-in corpus: sequential layout with train/val/test splits, a "
+        "HumanML3D-layout copy of every segment, Mean/Std of the train split and manifest.json. "
+        "The same seed and preset give byte-identical files whatever --workers is.",
+    )
+    add_output(synth, help_text="folder to write the corpus into (new or empty)")
+    synth.add_argument("--preset", default="default",
+                       help="corpus size: default (~5,400 sequences, ~20 h) or tiny (~40 sequences, for tests)")
+    add_seed(synth)
+    add_workers(synth)
+
+    preview = actions.add_parser(
+        "preview",
+        help="draw random sequences of a corpus as MP4 and PNG",
+        description="Draw a few random sequences of a corpus as stick-figure MP4s and PNG contact "
+        "sheets, captioned with their texts.",
+    )
+    preview.add_argument("corpus", type=Path, metavar="DIR", help="corpus folder (written by 'data synth')")
+    preview.add_argument("--num", type=positive_int, default=3, help="number of sequences (default 3)")
+    add_seed(preview)
+    add_output(preview, required=False, help_text="folder for the drawings (default: DIR/preview)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.data_command == "synth":
+        from seqmotion.synth.corpus import synthesize
+
+        manifest = synthesize(args.out, preset=args.preset, seed=args.seed, workers=args.workers)
+        counts, duration = manifest["counts"], manifest["duration"]
+        print(f"{args.out}: {counts['sequences']} sequences, {counts['segments']} segments, "
+              f"{duration['hours']:.2f} h, vocabulary {manifest['text']['vocabulary_size']} words")
+        return 0
+    from seqmotion.synth.preview import preview_corpus
+
+    out = args.out if args.out is not None else args.corpus / "preview"
+    for sample, paths in preview_corpus(args.corpus, out, num=args.num, seed=args.seed):
+        print(f"{sample.name}: " + "  ".join(str(p) for p in paths))
+        for k, caption in enumerate(sample.captions):
+            print(f"  [{k}] {caption.text}")
+    return 0
