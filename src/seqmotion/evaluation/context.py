@@ -8,8 +8,10 @@ text (the paper's motivating case):
   after sitting, which needs standing up first). Checked from the pose at the segment's end:
   pelvis height, knee height and thigh angle classify standing / sitting / kneeling /
   crouching / lying.
-* **other hand**: "now with the other hand" names no side; the right wrist is the one that
-  moves more relative to the body, and it must be the opposite of the previous text's side.
+* **other hand** (or foot): "now with the other hand" names no side; the acting limb must be the
+  opposite of the previous text's. The acting wrist (or ankle, for leg actions) is the one that
+  moves more relative to the body; for one-legged stances and hops, whose side names the leg
+  the body stands on, it is the lower foot.
 
 The same checks run on the real motions first; their accuracy there says how much to trust
 the checker (it should be near 1).
@@ -33,7 +35,13 @@ STATE_WINDOW = 8
 LYING_MAX_PELVIS = 0.32
 STANDING_MIN_PELVIS = 0.72
 KNEELING_MAX_KNEE = 0.16
-SITTING_MAX_THIGH_TILT_DEG = 35.0
+# Seated feet are in front of the chair; crouched feet are under the pelvis.
+SITTING_MIN_FEET_OFFSET = 0.26
+
+# Families whose side names a leg, and those where that leg is the supporting one.
+LEG_FAMILIES = frozenset({"kick", "stomp", "lunge", "knee_raise", "leg_swing_seated", "hop", "stand_on_one_leg",
+                          "kneel_down"})
+SUPPORTING_LEG_FAMILIES = frozenset({"hop", "stand_on_one_leg"})
 
 
 def classify_state(joints: np.ndarray) -> BodyState:
@@ -47,17 +55,13 @@ def classify_state(joints: np.ndarray) -> BodyState:
     knees = min(pose[_J["left_knee"], 1], pose[_J["right_knee"], 1])
     if knees < KNEELING_MAX_KNEE:
         return BodyState.KNEELING
-    tilts = []
-    for hip, knee in (("left_hip", "left_knee"), ("right_hip", "right_knee")):
-        thigh = pose[_J[knee]] - pose[_J[hip]]
-        tilts.append(np.degrees(np.arctan2(-thigh[1], np.linalg.norm(thigh[[0, 2]]))))
-    # Seated thighs are near horizontal; crouched thighs point steeply down to the knees
-    # only when the pelvis is high, and up from them (negative tilt) when it is low.
-    return BodyState.SITTING if max(abs(t) for t in tilts) < SITTING_MAX_THIGH_TILT_DEG else BodyState.CROUCHING
+    feet = 0.5 * (pose[_J["left_ankle"]] + pose[_J["right_ankle"]])
+    feet_offset = float(np.linalg.norm((pose[_J["pelvis"]] - feet)[[0, 2]]))
+    return BodyState.SITTING if feet_offset > SITTING_MIN_FEET_OFFSET else BodyState.CROUCHING
 
 
-def wrist_activity(joints: np.ndarray) -> tuple[float, float]:
-    """Path length (m) of the left and right wrist relative to the pelvis and its heading.
+def limb_activity(joints: np.ndarray, limb: str = "wrist") -> tuple[float, float]:
+    """Path length (m) of the left and right ``limb`` joint relative to the pelvis and its heading.
 
     Relative to the pelvis so a walk's translation doesn't count; the horizontal heading is
     removed with the hip line so turning in place doesn't either.
@@ -66,8 +70,8 @@ def wrist_activity(joints: np.ndarray) -> tuple[float, float]:
     yaw = np.arctan2(hips[:, 2], hips[:, 0])
     cos, sin = np.cos(-yaw), np.sin(-yaw)
     result = []
-    for wrist in ("left_wrist", "right_wrist"):
-        rel = joints[:, _J[wrist]] - joints[:, _J["pelvis"]]
+    for joint in (f"left_{limb}", f"right_{limb}"):
+        rel = joints[:, _J[joint]] - joints[:, _J["pelvis"]]
         x = cos * rel[:, 0] - sin * rel[:, 2]
         z = sin * rel[:, 0] + cos * rel[:, 2]
         local = np.stack((x, rel[:, 1], z), axis=-1)
@@ -75,8 +79,13 @@ def wrist_activity(joints: np.ndarray) -> tuple[float, float]:
     return result[0], result[1]
 
 
-def moving_side(joints: np.ndarray) -> Side:
-    left, right = wrist_activity(joints)
+def acting_side(joints: np.ndarray, family: str) -> Side:
+    """Which side performs ``family`` in this segment (see the module docstring)."""
+    if family in SUPPORTING_LEG_FAMILIES:
+        left = joints[:, _J["left_ankle"], 1].mean()
+        right = joints[:, _J["right_ankle"], 1].mean()
+        return Side.LEFT if left < right else Side.RIGHT
+    left, right = limb_activity(joints, "ankle" if family in LEG_FAMILIES else "wrist")
     return Side.LEFT if left > right else Side.RIGHT
 
 
@@ -137,7 +146,7 @@ def check_sequence(joints: np.ndarray, boundaries: Sequence[int], labels: Sequen
         segment = joints[start:end]
         if label.reference == Reference.OTHER_HAND and label.side in (Side.LEFT, Side.RIGHT):
             side_total += 1
-            side_correct += moving_side(segment) == label.side
+            side_correct += acting_side(segment, label.family) == label.side
         elif is_state_dependent(label):
             state_total += 1
             state_correct += classify_state(segment[-STATE_WINDOW:]) == label.state_after

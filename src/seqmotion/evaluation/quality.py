@@ -1,0 +1,112 @@
+"""Quality check of a trained model on the corpus test split (issue 4's acceptance figures).
+
+    python -m seqmotion.evaluation.quality --model default --data CORPUS [--max-sequences N]
+
+For every test sequence the model gets the real texts and the real segment durations, and
+the generated motion is compared with the real one on:
+
+* **transition fluency** (paper Eq. 7, the official code's definition): mean over the 263
+  normalised dimensions of |x[b-1] - x[b]| at every text boundary b, both normalised with the
+  dataset's Mean/Std; reported for real and generated motions and as their ratio;
+* **context accuracy** (see :mod:`seqmotion.evaluation.context`): on segments whose right
+  performance depends on the previous text, is the final body state right (pelvis height,
+  knees, thighs), and does "the other hand" move the opposite wrist. The same checker is run
+  on the real motions, whose accuracy bounds what the checker can tell.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from seqmotion.data import SequentialSample, load_mean_std, load_sequential
+from seqmotion.errors import InputError, SeqmotionError
+from seqmotion.evaluation.context import ContextResult, check_sequence
+from seqmotion.evaluation.transitions import transition_fluency
+from seqmotion.representation import Normalizer, features_to_joints
+from seqmotion.synth.labels import SegmentLabel
+
+log = logging.getLogger(__name__)
+
+
+def _labels(sample: SequentialSample) -> list[SegmentLabel]:
+    labels = [segment.label for segment in sample.segments]
+    if any(label is None for label in labels):
+        raise InputError(f"sample {sample.name} has no structured labels; the context check needs the built-in corpus")
+    return [SegmentLabel.from_json(label) for label in labels]  # type: ignore[arg-type]
+
+
+def _boundaries(lengths: Sequence[int]) -> list[int]:
+    return [0, *np.cumsum(lengths)[:-1].tolist()]
+
+
+def evaluate_quality(pipeline, samples: Sequence[SequentialSample], normalizer: Normalizer, seed: int = 0) -> dict:
+    """Transition fluency and context accuracy of ``pipeline`` and of the real motions."""
+    real_fluency: list[float] = []
+    generated_fluency: list[float] = []
+    real_context = ContextResult()
+    generated_context = ContextResult()
+    for index, sample in enumerate(samples):
+        labels = _labels(sample)
+        real_features = sample.concatenated_features()
+        real_bounds = _boundaries(sample.segment_lengths)
+        real_fluency += transition_fluency(real_features, real_bounds, normalizer)
+        real_context += check_sequence(features_to_joints(real_features), real_bounds, labels)
+
+        texts = [segment.caption.text for segment in sample.segments]
+        seconds = [segment.length / pipeline.fps for segment in sample.segments]
+        motion = pipeline(texts, seconds, seed=seed + index)
+        bounds = [span.start for span in motion.spans]
+        generated_fluency += transition_fluency(motion.features, bounds, normalizer)
+        generated_context += check_sequence(motion.joints, bounds, labels)
+    real_tf, generated_tf = float(np.mean(real_fluency)), float(np.mean(generated_fluency))
+    return {
+        "sequences": len(samples),
+        "transitions": len(generated_fluency),
+        "transition_fluency": {"real": real_tf, "generated": generated_tf, "ratio": generated_tf / real_tf},
+        "context": {"real": real_context.as_dict(), "generated": generated_context.as_dict()},
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m seqmotion.evaluation.quality", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", default="default", help="model folder or 'default'")
+    parser.add_argument("--data", type=Path, required=True, help="built-in corpus folder (seqmotion data synth)")
+    parser.add_argument("--split", default="test")
+    parser.add_argument("--max-sequences", type=int, default=None, help="evaluate only the first N sequences")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        from seqmotion.pipeline import SequentialMotionPipeline
+
+        pipeline = SequentialMotionPipeline.from_pretrained(args.model, device="cpu")
+        samples = load_sequential(args.data, args.split)
+        if args.max_sequences is not None:
+            samples = samples[: args.max_sequences]
+        if not samples:
+            raise InputError(f"no {args.split} sequences in {args.data}")
+        report = evaluate_quality(pipeline, samples, Normalizer(*load_mean_std(args.data)), seed=args.seed)
+    except SeqmotionError as exc:
+        print(f"quality: error: {exc}", file=sys.stderr)
+        return 2
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.json is not None:
+        from seqmotion.fileio import atomic_write
+
+        with atomic_write(args.json) as handle:
+            handle.write(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
