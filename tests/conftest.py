@@ -7,10 +7,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from seqmotion import skeleton as sk
 from seqmotion.representation import forward_kinematics
 from seqmotion.rotations import qfrom_axis_angle, qmul, quat_to_matrix
+
+# Small tensors: one thread avoids thread hand-offs that dominate on a busy 2-core machine.
+torch.set_num_threads(1)
 
 # The shared reference folder sits beside the checkout (../shared); CI lays it out the same way.
 _DEFAULT_REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference"

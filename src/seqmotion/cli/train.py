@@ -1,0 +1,166 @@
+"""``seqmotion train {autoencoder,generator,length}``: train one stage of a model into a model folder.
+
+The three stages share one ``--out`` folder and must be given the same ``--preset``, ``--mode``
+and ablation options (the folder's ``model_config.json`` records them and a mismatch is
+refused). Training resumes from the folder's ``state/`` unless ``--no-resume``. Under
+``torchrun --nproc_per_node N -m seqmotion.cli train ...`` it runs data-parallel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+from typing import get_args
+
+from seqmotion.cli.options import add_output, add_seed, positive_int
+from seqmotion.errors import InputError
+from seqmotion.model.config import PRESET_NAMES, Mode, ModelConfig
+from seqmotion.training.config import STAGES, StageTrainConfig, train_preset
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from exc
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from exc
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text}")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "train",
+        help="train the autoencoder, generator or length estimator of a model",
+        description="Train one stage of a model into the model folder --out: first 'autoencoder', then "
+        "'generator' (reads the folder's autoencoder), and 'length' (independent). --data is a sequential "
+        "dataset (the built-in corpus, or the paper's layout) or a HumanML3D folder. The 'small' preset "
+        "trains all three stages on the built-in corpus in about an hour on two CPU cores.",
+    )
+    parser.add_argument("stage", choices=STAGES, help="which stage to train")
+    parser.add_argument("--data", type=Path, required=True, metavar="DIR",
+                        help="sequential dataset root (joint_vecs/, texts/, train/val split files, Mean/Std.npy) "
+                        "or HumanML3D folder (new_joint_vecs/, texts/, ...)")
+    parser.add_argument("--preset", default="small", metavar="P",
+                        help=f"model and training sizes: {', '.join(PRESET_NAMES)} (default small)")
+    add_output(parser, help_text="model folder to train into (created if needed)")
+    parser.add_argument("--mode", default="st2m", metavar="MODE",
+                        help=f"the paper's model or a baseline: {', '.join(get_args(Mode))} (default st2m)")
+    parser.add_argument("--device", default="auto", metavar="DEV",
+                        help="auto (CUDA when available), cpu or cuda[:i] (default auto)")
+    parser.add_argument("--max-steps", type=positive_int, default=None, metavar="N",
+                        help="stop after N optimiser steps (in total, resumes included)")
+    parser.add_argument("--epochs", type=positive_int, default=None, metavar="N",
+                        help="number of epochs (generator: cap on the total number of curriculum sub-epochs)")
+    add_seed(parser)
+    parser.add_argument("--workers", type=_non_negative_int, default=0, metavar="N",
+                        help="data-loading worker processes (default 0: load in the training process)")
+    parser.add_argument("--threads", type=positive_int, default=None, metavar="N",
+                        help="CPU threads for torch (default: torch's choice, one per core); on a machine "
+                        "shared with other jobs 1 is much faster, as waiting threads stall every operation")
+    parser.add_argument("--tensorboard", action="store_true", help="also log to TensorBoard (OUT/logs/tensorboard)")
+    parser.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
+                        help="continue from OUT/state/ if a previous run of this stage left one (default: yes)")
+    ablation = parser.add_argument_group("ablations (paper Tab. 4-5)")
+    ablation.add_argument("--no-l2g", action="store_true", help="without local-to-global semantic fusion")
+    ablation.add_argument("--no-transition", action="store_true", help="without the transition reasoning module")
+    ablation.add_argument("--trans-tokens", type=positive_int, default=None, metavar="K",
+                          help="number K of learnable transition tokens (default 2)")
+    ablation.add_argument("--lambda-trans", type=_non_negative_float, default=None, metavar="X",
+                          help="weight of the transition loss (default 0.1)")
+    ablation.add_argument("--no-curriculum", action="store_true",
+                          help="train the generator on all lengths from the start (no segmented training)")
+    parser.set_defaults(func=run)
+
+
+def build_model_config(args: argparse.Namespace) -> ModelConfig:
+    """The model config that ``--preset``, ``--mode`` and the ablation switches describe."""
+    if args.preset not in PRESET_NAMES:
+        raise InputError(f"unknown --preset {args.preset!r}; choose one of {', '.join(PRESET_NAMES)}")
+    if args.mode not in get_args(Mode):
+        raise InputError(f"unknown --mode {args.mode!r}; choose one of {', '.join(get_args(Mode))}")
+    config = ModelConfig.preset(args.preset, args.mode)
+    changes: dict[str, object] = {}
+    if args.no_l2g:
+        changes["use_l2g"] = False
+    if args.no_transition:
+        changes["use_transition_module"] = False
+    if args.trans_tokens is not None:
+        if args.mode != "st2m" or args.no_transition:
+            raise InputError("--trans-tokens needs the transition module (--mode st2m without --no-transition)")
+        changes["num_trans_tokens"] = args.trans_tokens
+    if args.lambda_trans is not None:
+        changes["lambda_trans"] = args.lambda_trans
+    if args.no_curriculum:
+        changes["curriculum"] = False
+    return dataclasses.replace(config, **changes)
+
+
+def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
+    """The preset's training settings with the command line's overrides."""
+    config = train_preset(args.stage, args.preset)
+    changes: dict[str, object] = {"seed": args.seed, "device": args.device, "workers": args.workers}
+    if args.max_steps is not None:
+        changes["max_steps"] = args.max_steps
+    if args.epochs is not None:
+        changes["epochs"] = args.epochs
+    return dataclasses.replace(config, **changes)
+
+
+def canonical_command(args: argparse.Namespace) -> list[str]:
+    """The command line that reproduces this run (recorded in ``train_<stage>.json``)."""
+    command = ["seqmotion", "train", args.stage, "--data", str(args.data), "--preset", args.preset,
+               "--out", str(args.out), "--mode", args.mode, "--seed", str(args.seed)]
+    for flag, value in (("--max-steps", args.max_steps), ("--epochs", args.epochs), ("--threads", args.threads),
+                        ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans)):
+        if value is not None:
+            command += [flag, str(value)]
+    for flag, on in (("--no-l2g", args.no_l2g), ("--no-transition", args.no_transition),
+                     ("--no-curriculum", args.no_curriculum)):
+        if on:
+            command.append(flag)
+    return command
+
+
+def run(args: argparse.Namespace) -> int:
+    # The trainers pull in the model and torch.distributed; import them only when training.
+    from seqmotion.training.autoencoder_trainer import train_autoencoder
+    from seqmotion.training.distributed import setup_runtime, teardown_runtime
+    from seqmotion.training.generator_trainer import train_generator
+    from seqmotion.training.length_trainer import train_length
+    from seqmotion.training.loop import resolve_device
+
+    model_config = build_model_config(args)
+    train_config = build_train_config(args)
+    if not args.data.is_dir():
+        raise InputError(f"--data folder not found: {args.data}")
+    resolve_device(args.device)  # a clear error for --device cuda without a GPU
+    if args.threads is not None:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    trainers = {"autoencoder": train_autoencoder, "generator": train_generator, "length": train_length}
+    runtime = setup_runtime(args.device)
+    try:
+        result = trainers[args.stage](args.data, args.out, model_config, train_config, runtime=runtime,
+                                      resume=args.resume, tensorboard=args.tensorboard,
+                                      command=canonical_command(args))
+    finally:
+        teardown_runtime(runtime)
+    if runtime.is_main:
+        loss = result.metrics.get("val_loss")
+        tail = f", val_loss {loss:.4f}" if loss is not None else ""
+        print(f"{args.stage}: {result.steps} steps, {result.epochs} epochs, {result.wall_time_s:.0f} s "
+              f"(stopped by {result.stop_reason}){tail} -> {result.weights}")
+    return 0

@@ -1,0 +1,122 @@
+"""Stage 1: the motion autoencoder on fixed windows (T2M's ``Decomp_SP001_SM001_H512``, SPECS §2.3).
+
+Every ``window``-frame window of every training motion (24 frames in the official recipe),
+L1 reconstruction + 0.001 · sparsity + 0.001 · smoothness, Adam at 1e-4, no gradient
+clipping. Writes ``autoencoder.safetensors`` (and, the first time, ``model_config.json`` and
+``normalizer.safetensors``) into the model folder.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from seqmotion.errors import DataFormatError
+from seqmotion.model import ModelConfig, MotionAutoencoder, autoencoder_loss
+from seqmotion.pretrained import AUTOENCODER_FILE
+from seqmotion.representation import Normalizer
+from seqmotion.training.checkpoint import save_weights
+from seqmotion.training.config import AutoencoderTrainConfig
+from seqmotion.training.datasets import (
+    DataFormat,
+    MotionStore,
+    MotionWindowDataset,
+    check_split,
+    collate_windows,
+    detect_data_format,
+    load_split,
+    training_normalizer,
+)
+from seqmotion.training.distributed import Runtime
+from seqmotion.training.loop import (
+    StageResult,
+    TrainingLoop,
+    folder_normalizer,
+    prepare_model_folder,
+    reset_stage_files,
+    single_process_runtime,
+    write_stage_record,
+)
+
+log = logging.getLogger(__name__)
+
+
+def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
+                      train_config: AutoencoderTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
+                      tensorboard: bool = False, command: Sequence[str] | None = None) -> StageResult:
+    """Train (or resume training) the autoencoder of the model in ``run_dir`` on ``data_root``."""
+    started = time.perf_counter()
+    runtime = runtime or single_process_runtime(train_config.device)
+    run = Path(run_dir)
+    data_format = detect_data_format(data_root)
+    for split in ("train", "val"):
+        check_split(data_root, split)
+    prepare_model_folder(run, model_config, runtime)
+    normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
+    train_set = _windows(data_root, "train", data_format, normalizer, train_config.window)
+    val_set = _windows(data_root, "val", data_format, normalizer, train_config.window)
+    if len(train_set) == 0:
+        raise DataFormatError(f"no training motion of {data_root} is as long as the {train_config.window}-frame window")
+    data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+                 "train_windows": len(train_set), "val_windows": len(val_set)}
+
+    torch.manual_seed(train_config.seed)
+    model = MotionAutoencoder(model_config).to(runtime.device)
+    optimizer = torch.optim.Adam(model.parameters(), lr=train_config.lr)
+    device = runtime.device
+
+    def train_step(network: nn.Module, batch: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
+        features = batch.to(device, non_blocking=True)
+        losses = autoencoder_loss(features, network(features), model_config.ae_lambda_sparsity,
+                                  model_config.ae_lambda_smooth)
+        return losses.total, {"loss": float(losses.total.detach()), **losses.as_floats()}
+
+    def eval_step(network: nn.Module, batch: torch.Tensor) -> dict[str, float]:
+        return train_step(network, batch)[1]
+
+    def save() -> None:
+        save_weights(run / AUTOENCODER_FILE, model.state_dict())
+
+    if not resume:
+        reset_stage_files(run, "autoencoder", runtime)
+    # Data loading and text encoding, for the record (not part of the resumable training time).
+    setup_s = time.perf_counter() - started
+    loop = TrainingLoop(stage="autoencoder", model=model, optimizer=optimizer, config=train_config, runtime=runtime,
+                        run_dir=run, train_step=train_step, eval_step=eval_step, save_weights=save,
+                        tensorboard=tensorboard)
+    if resume:
+        loop.resume()
+    write_stage_record(run, train_config, data_info, runtime, None, command)
+    metrics: dict[str, float] = {}
+    try:
+        while train_config.epochs is None or loop.state.epoch < train_config.epochs:
+            epoch = loop.train_epoch(train_set, collate_windows, validation=(val_set, collate_windows),
+                                     description=f"autoencoder epoch {loop.state.epoch + 1}")
+            if epoch.completed or epoch.steps:  # each epoch end, and where max_steps cut one short
+                metrics = {**{f"train_{k}": v for k, v in epoch.metrics.items()},
+                           **loop.evaluate(val_set, collate_windows)}
+                loop.log_validation(metrics)
+            if not epoch.completed:
+                break
+            loop.finish_epoch()
+        loop.checkpoint()
+    finally:
+        loop.close()
+    result = StageResult(stage="autoencoder", steps=loop.state.step, epochs=loop.state.epoch,
+                         wall_time_s=loop.elapsed_s, stop_reason="max_steps" if loop.reached_max_steps else "epochs",
+                         metrics=metrics, weights=run / AUTOENCODER_FILE, model=model,
+                         extra={"setup_s": round(setup_s, 2)})
+    write_stage_record(run, train_config, data_info, runtime, result, command)
+    return result
+
+
+def _windows(root: str | os.PathLike[str], split: str, data_format: DataFormat, normalizer: Normalizer,
+             window: int) -> MotionWindowDataset:
+    data = load_split(root, split, data_format)
+    return MotionWindowDataset(MotionStore.build(data.motions, normalizer), window)

@@ -1,0 +1,246 @@
+"""How each training stage runs: optimiser settings, budget, logging; presets beside the model's.
+
+One small frozen dataclass per stage, saved as JSON in ``train_<stage>.json`` beside the
+weights. The ``paper`` presets are the official recipes (SPECS §0, §2.3); ``small`` fits the
+three stages of the shipped default into about an hour on two CPU cores on the built-in
+corpus (measured, see the preset's comment); ``tiny`` runs in seconds for tests.
+
+The length curriculum's rule (start length, sub-epoch limit, patience, rise tolerance, on/off)
+belongs to the model config (:class:`~seqmotion.model.ModelConfig`), which records which
+variant a checkpoint is. Two knobs here only bound wall time, and are off (None / 1) in the
+``paper`` preset: how many snippets the limit grows by per stage, and a cap on sub-epochs per
+stage or batches per sub-epoch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from typing import Any, Literal, get_args
+
+from seqmotion.errors import CheckpointError, InputError
+from seqmotion.model.config import PRESET_NAMES, ModelConfig
+
+Stage = Literal["autoencoder", "generator", "length"]
+STAGES: tuple[Stage, ...] = get_args(Stage)
+TRAIN_CONFIG_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class StageTrainConfig:
+    """Settings every stage shares.
+
+    ``epochs`` is the number of passes over the data (for the generator: a cap on the total
+    number of sub-epochs, None = until the curriculum ends); ``max_steps`` stops earlier when
+    set. ``eval_every`` adds a validation every that many optimiser steps (0: only at epoch
+    ends); ``val_max_batches`` bounds each validation. ``workers`` are data-loading processes
+    (0: load in the training process). ``device`` is ``auto``, ``cpu`` or ``cuda[:i]``.
+    """
+
+    lr: float = 1e-4
+    batch_size: int = 32
+    epochs: int | None = 1
+    max_steps: int | None = None
+    grad_clip: float | None = None
+    seed: int = 0
+    device: str = "auto"
+    workers: int = 0
+    log_every: int = 50
+    eval_every: int = 0
+    checkpoint_every: int = 500
+    val_max_batches: int | None = None
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
+        if self.batch_size < 1:
+            raise InputError(f"batch_size must be >= 1, got {self.batch_size}")
+        if self.lr <= 0:
+            raise InputError(f"lr must be > 0, got {self.lr}")
+        for name in ("epochs", "max_steps", "val_max_batches"):
+            value = getattr(self, name)
+            if value is not None and value < 1:
+                raise InputError(f"{name} must be >= 1 or None, got {value}")
+        if self.grad_clip is not None and self.grad_clip <= 0:
+            raise InputError(f"grad_clip must be > 0 or None, got {self.grad_clip}")
+        for name in ("log_every", "checkpoint_every"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("eval_every", "workers", "seed"):
+            if getattr(self, name) < 0:
+                raise InputError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not (self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:")):
+            raise InputError(f"device must be auto, cpu or cuda[:index], got {self.device!r}")
+
+    @property
+    def stage(self) -> Stage:
+        return _STAGE_OF_CLASS[type(self)]
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields plus ``stage`` and ``version``, as plain JSON values."""
+        return {"version": TRAIN_CONFIG_VERSION, "stage": self.stage, **dataclasses.asdict(self)}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> StageTrainConfig:
+        """Rebuild the config of the stage ``data["stage"]`` names; bad content raises CheckpointError."""
+        if not isinstance(data, dict):
+            raise CheckpointError("a training config must be a JSON object")
+        if data.get("version") != TRAIN_CONFIG_VERSION:
+            raise CheckpointError(f"training config version {data.get('version')!r} is not supported")
+        stage = data.get("stage")
+        if stage not in STAGES:
+            raise CheckpointError(f"training config has an unknown stage {stage!r}")
+        target = _CLASS_OF_STAGE[stage]
+        fields = {k: v for k, v in data.items() if k not in ("version", "stage")}
+        names = {f.name for f in dataclasses.fields(target)}
+        if set(fields) != names:
+            raise CheckpointError(
+                f"training config fields do not match stage {stage!r}: "
+                f"unknown {sorted(set(fields) - names)}, missing {sorted(names - set(fields))}"
+            )
+        try:
+            return target(**fields)
+        except InputError as exc:
+            raise CheckpointError(f"invalid training config: {exc}") from exc
+
+
+@dataclasses.dataclass(frozen=True)
+class AutoencoderTrainConfig(StageTrainConfig):
+    """Stage 1, T2M's ``Decomp_SP001_SM001_H512``: windows of ``window`` frames, Adam, no clipping."""
+
+    window: int = 24
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.window < 4 or self.window % 4:
+            raise InputError(f"window must be a positive multiple of 4 frames, got {self.window}")
+
+
+@dataclasses.dataclass(frozen=True)
+class GeneratorTrainConfig(StageTrainConfig):
+    """Stage 2, ST2M's generator: pairs, decoder at ``lr × decoder_lr_scale``, segmented training.
+
+    ``curriculum_step``: snippets the length limit grows by per stage (ST2M: 1; the last stage
+    is always the full 49). ``max_sub_epochs``: cap on sub-epochs per stage, None = the model
+    config's ``curriculum_max_sub_epochs``. ``sub_epoch_steps``: cap on batches per sub-epoch,
+    None = a full pass over the stage's subset.
+    """
+
+    lr: float = 2e-4
+    decoder_lr_scale: float = 0.1
+    grad_clip: float | None = 0.5
+    epochs: int | None = None
+    curriculum_step: int = 1
+    max_sub_epochs: int | None = None
+    sub_epoch_steps: int | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.decoder_lr_scale < 0:
+            raise InputError(f"decoder_lr_scale must be >= 0, got {self.decoder_lr_scale}")
+        if self.curriculum_step < 1:
+            raise InputError(f"curriculum_step must be >= 1, got {self.curriculum_step}")
+        for name in ("max_sub_epochs", "sub_epoch_steps"):
+            value = getattr(self, name)
+            if value is not None and value < 1:
+                raise InputError(f"{name} must be >= 1 or None, got {value}")
+
+
+@dataclasses.dataclass(frozen=True)
+class LengthTrainConfig(StageTrainConfig):
+    """Stage 3, T2M's ``length_est_bigru``: cross-entropy on the snippet count, clip 0.5."""
+
+    batch_size: int = 64
+    grad_clip: float | None = 0.5
+
+
+_CLASS_OF_STAGE: dict[str, type[StageTrainConfig]] = {
+    "autoencoder": AutoencoderTrainConfig,
+    "generator": GeneratorTrainConfig,
+    "length": LengthTrainConfig,
+}
+_STAGE_OF_CLASS = {cls: stage for stage, cls in _CLASS_OF_STAGE.items()}
+
+
+def train_preset(stage: str, name: str) -> StageTrainConfig:
+    """The ``paper``, ``small`` or ``tiny`` training settings of ``stage``."""
+    if stage not in STAGES:
+        raise InputError(f"unknown training stage {stage!r}; choose one of {', '.join(STAGES)}")
+    if name not in PRESET_NAMES:
+        raise InputError(f"unknown preset {name!r}; choose one of {', '.join(PRESET_NAMES)}")
+    return _CLASS_OF_STAGE[stage](**_TRAIN_PRESETS[name][stage])
+
+
+def curriculum_stages(model_config: ModelConfig, step: int = 1) -> tuple[int, ...]:
+    """The snippet limits of segmented training: start, start + step, ..., always ending at the maximum.
+
+    With the curriculum off there is one stage at the full length (every pair from the start).
+    """
+    end = model_config.max_snippets
+    if not model_config.curriculum:
+        return (end,)
+    stages = list(range(model_config.curriculum_start_snippets, end, step))
+    return (*stages, end)
+
+
+_TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    # The official recipes (SPECS §2.3 and §0).
+    "paper": {
+        "autoencoder": {"lr": 1e-4, "batch_size": 128, "epochs": 270, "window": 24, "checkpoint_every": 2000},
+        "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "checkpoint_every": 1000},
+        "length": {"lr": 1e-4, "batch_size": 64, "epochs": 300, "grad_clip": 0.5, "checkpoint_every": 2000},
+    },
+    # About one hour for all three stages on 2 CPU cores and the built-in corpus, measured on
+    # its 17,000 segments (steps/s in each stage's train CSV): autoencoder 5,000 steps at
+    # ~0.05 s; generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4
+    # sub-epochs of at most 130 steps at 0.2-0.6 s; length 20 epochs of ~210 steps at ~0.03 s.
+    # lr is raised over the paper's where the budget is steps, not epochs.
+    "small": {
+        "autoencoder": {"lr": 3e-4, "batch_size": 128, "epochs": 1, "max_steps": 5000, "window": 24,
+                        "val_max_batches": 20, "log_every": 100, "checkpoint_every": 1000},
+        "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "curriculum_step": 4,
+                      "max_sub_epochs": 4, "sub_epoch_steps": 130, "val_max_batches": 6, "log_every": 50,
+                      "checkpoint_every": 200},
+        "length": {"lr": 1e-3, "batch_size": 64, "epochs": 20, "grad_clip": 0.5, "val_max_batches": 20,
+                   "log_every": 100, "checkpoint_every": 1000},
+    },
+    # Seconds, for tests.
+    "tiny": {
+        "autoencoder": {"lr": 1e-3, "batch_size": 8, "epochs": 1, "max_steps": 20, "window": 8, "log_every": 5,
+                        "checkpoint_every": 10, "progress": False},
+        "generator": {"lr": 1e-3, "batch_size": 4, "epochs": 6, "grad_clip": 0.5, "curriculum_step": 8,
+                      "max_sub_epochs": 2, "sub_epoch_steps": 3, "val_max_batches": 2, "log_every": 2,
+                      "checkpoint_every": 4, "progress": False},
+        "length": {"lr": 1e-3, "batch_size": 8, "epochs": 2, "grad_clip": 0.5, "log_every": 2,
+                   "checkpoint_every": 4, "progress": False},
+    },
+}
+
+
+_FIELD_TYPES: dict[type, dict[str, Any]] = {}
+
+
+def _check_fields(config: StageTrainConfig) -> None:
+    # JSON from disk (or a careless caller) can carry "32" or 1.5 where an int belongs.
+    hints = _FIELD_TYPES.setdefault(type(config), typing.get_type_hints(type(config)))
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        expected = hints[f.name]
+        allowed = get_args(expected) if typing.get_origin(expected) in (typing.Union, _UNION_TYPE) else (expected,)
+        if value is None and type(None) in allowed:
+            continue
+        if bool in allowed:
+            ok = isinstance(value, bool)
+        elif int in allowed:
+            ok = isinstance(value, int) and not isinstance(value, bool)
+        elif float in allowed:
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            if ok:
+                object.__setattr__(config, f.name, float(value))
+        else:
+            ok = isinstance(value, str)
+        if not ok:
+            raise InputError(f"training config field {f.name} must be {expected}, got {value!r}")
+
+
+_UNION_TYPE = type(int | None)

@@ -1,0 +1,344 @@
+"""Stage 2: the sequential generator on adjacent pairs, with ST2M's segmented training (SPECS §0, §2.3).
+
+* Data: adjacent segments (A, B) of a sequential dataset (:class:`SegmentPairDataset`); a
+  HumanML3D folder trains only the single-text ``t2m`` baseline (:class:`SingleSegmentDataset`).
+* The autoencoder comes from ``autoencoder.safetensors`` in the same model folder: its encoder
+  is frozen (the model sets ``requires_grad_(False)``), its decoder fine-tuned at ``lr × 0.1``
+  (:meth:`SequentialMotionGenerator.parameter_groups`). Adam, lr 2e-4, batch 32.
+* Teacher forcing: the model draws it per segment with ``config.teacher_forcing_ratio`` (0.4).
+* Gradient norms are clipped to 0.5 per sub-network, as the official code clips each of its
+  networks (text encoder, prior, posterior, attention, generator, decoder) separately.
+* Frozen text features are computed once for every text of the train and val splits, before
+  the first step, and kept in ``cache/text_features.safetensors`` in the model folder.
+* **Segmented training** (:class:`LengthCurriculum`): the pairs are sorted by max(len A, len B);
+  stage S trains on the pairs of at most S snippets, from ``curriculum_start_snippets`` up to 49.
+  A stage runs sub-epochs until one of ST2M's rules ends it: ``curriculum_max_sub_epochs``
+  sub-epochs, ``curriculum_patience`` sub-epochs without a new minimum of the validation loss,
+  or a validation loss ``curriculum_rise_tolerance`` above the stage's minimum. Validation uses
+  the val pairs within the same limit, free running (no teacher forcing) from the prior, as the
+  official validation. With ``curriculum=False`` a single stage trains on every length from the
+  start, under the same stopping rule.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import os
+import time
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from seqmotion.errors import CheckpointError, DataFormatError, InputError
+from seqmotion.model import (
+    START_TEXT,
+    FrozenTextFeatureCache,
+    ModelConfig,
+    SequentialMotionGenerator,
+    join_texts,
+)
+from seqmotion.pretrained import AUTOENCODER_FILE, GENERATOR_FILE
+from seqmotion.representation import Normalizer
+from seqmotion.training.checkpoint import load_weights, save_weights
+from seqmotion.training.config import GeneratorTrainConfig, curriculum_stages
+from seqmotion.training.datasets import (
+    DataFormat,
+    PairBatch,
+    SegmentPairDataset,
+    SegmentText,
+    SingleSegmentDataset,
+    check_split,
+    collate_pairs,
+    collate_single_as_pairs,
+    detect_data_format,
+    load_split,
+    training_normalizer,
+)
+from seqmotion.training.distributed import Runtime, all_reduce_mean
+from seqmotion.training.loop import (
+    StageResult,
+    TrainingLoop,
+    folder_normalizer,
+    prepare_model_folder,
+    prepare_text_features,
+    reset_stage_files,
+    single_process_runtime,
+    write_stage_record,
+)
+
+log = logging.getLogger(__name__)
+
+PairDatasetLike = SegmentPairDataset | SingleSegmentDataset
+
+# Segmented training ------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class LengthCurriculum:
+    """The snippet limits of segmented training and the rule that ends each stage."""
+
+    stages: tuple[int, ...]
+    max_sub_epochs: int
+    patience: int
+    rise_tolerance: float
+
+    @classmethod
+    def from_configs(cls, model_config: ModelConfig, train_config: GeneratorTrainConfig) -> LengthCurriculum:
+        """The model config's curriculum, with the training preset's wall-time caps applied."""
+        max_sub_epochs = model_config.curriculum_max_sub_epochs
+        if train_config.max_sub_epochs is not None:
+            max_sub_epochs = min(max_sub_epochs, train_config.max_sub_epochs)
+        return cls(stages=curriculum_stages(model_config, train_config.curriculum_step),
+                   max_sub_epochs=max_sub_epochs, patience=model_config.curriculum_patience,
+                   rise_tolerance=model_config.curriculum_rise_tolerance)
+
+
+@dataclasses.dataclass(frozen=True)
+class CurriculumState:
+    """Where segmented training is: the stage, its sub-epochs and its best validation loss."""
+
+    stage_index: int = 0
+    sub_epochs: int = 0
+    best_loss: float = math.inf
+    epochs_since_best: int = 0
+    finished: bool = False
+
+    def limit(self, curriculum: LengthCurriculum) -> int:
+        """The current stage's snippet limit."""
+        return curriculum.stages[self.stage_index]
+
+    def after_validation(self, curriculum: LengthCurriculum, val_loss: float) -> CurriculumState:
+        """The state after a sub-epoch whose validation loss was ``val_loss``.
+
+        The stage ends after ``max_sub_epochs`` sub-epochs, after ``patience`` sub-epochs in a
+        row without a new minimum, or when the loss is ``rise_tolerance`` or more above the
+        stage's minimum; the next stage starts with a fresh minimum.
+        """
+        if self.finished:
+            raise InputError("the curriculum has already finished")
+        sub_epochs = self.sub_epochs + 1
+        if val_loss < self.best_loss:
+            best, since_best = val_loss, 0
+        else:
+            best, since_best = self.best_loss, self.epochs_since_best + 1
+        stop = (sub_epochs >= curriculum.max_sub_epochs or since_best >= curriculum.patience
+                or val_loss - best >= curriculum.rise_tolerance)
+        if stop:
+            return self.next_stage(curriculum)
+        return dataclasses.replace(self, sub_epochs=sub_epochs, best_loss=best, epochs_since_best=since_best)
+
+    def next_stage(self, curriculum: LengthCurriculum) -> CurriculumState:
+        """The first sub-epoch of the next stage (or the finished state after the last one)."""
+        index = self.stage_index + 1
+        if index >= len(curriculum.stages):
+            return CurriculumState(stage_index=len(curriculum.stages) - 1, finished=True)
+        return CurriculumState(stage_index=index)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Any, curriculum: LengthCurriculum) -> CurriculumState:
+        """Rebuild a saved state; one that does not fit ``curriculum`` raises CheckpointError."""
+        try:
+            state = cls(stage_index=int(data["stage_index"]), sub_epochs=int(data["sub_epochs"]),
+                        best_loss=float(data["best_loss"]), epochs_since_best=int(data["epochs_since_best"]),
+                        finished=bool(data["finished"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f"the saved curriculum state is malformed: {exc}") from exc
+        if not 0 <= state.stage_index < len(curriculum.stages):
+            raise CheckpointError(
+                f"the saved curriculum is at stage {state.stage_index}, but this schedule has "
+                f"{len(curriculum.stages)} stages; pass --no-resume to start over"
+            )
+        return state
+
+
+# Text features -----------------------------------------------------------------------------
+
+
+def text_feature_requests(config: ModelConfig, pairs: Iterable[tuple[SegmentText, SegmentText]]
+                          ) -> tuple[list[str], list[str]]:
+    """(sentence texts, token texts) the generator will ask the frozen encoders for, in ``config``'s mode.
+
+    Sentence features: "start" and every A text (B's previous text) when the previous text
+    initialises the hidden states. Token features: what the local encoder reads, i.e. the A
+    and B texts (tagged for GloVe), or the joined "A, B" text in ``t2m_joint`` mode.
+    """
+    tagged = config.local_text_encoder == "glove"
+    sentences: set[str] = set()
+    tokens: set[str] = set()
+    for a, b in pairs:
+        if config.mode == "t2m_joint":
+            tokens.add(join_texts(a.tagged, b.tagged, tagged=True) if tagged else join_texts(a.text, b.text))
+        else:
+            tokens.update((a.tagged, b.tagged) if tagged else (a.text, b.text))
+        if config.uses_previous_text:
+            sentences.add(a.text)
+    if config.uses_previous_text:
+        sentences.add(START_TEXT)
+    return sorted(sentences), sorted(tokens)
+
+
+# The stage ---------------------------------------------------------------------------------
+
+
+def gradient_clip_groups(model: SequentialMotionGenerator) -> list[list[nn.Parameter]]:
+    """The trainable parameters of each sub-network (the VAE's prior / posterior / generator apart)."""
+    modules: list[nn.Module] = []
+    for name, child in model.named_children():
+        modules.extend(child.children() if name == "vae" else [child])
+    groups = [[p for p in m.parameters() if p.requires_grad] for m in modules]
+    return [g for g in groups if g]
+
+
+def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
+                    train_config: GeneratorTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
+                    tensorboard: bool = False, command: Sequence[str] | None = None,
+                    text_features: FrozenTextFeatureCache | None = None) -> StageResult:
+    """Train (or resume training) the generator of the model in ``run_dir`` on ``data_root``.
+
+    Needs the autoencoder stage's ``autoencoder.safetensors`` in ``run_dir``.
+    """
+    started = time.perf_counter()
+    runtime = runtime or single_process_runtime(train_config.device)
+    run = Path(run_dir)
+    data_format = detect_data_format(data_root)
+    if data_format == "humanml3d" and model_config.mode != "t2m":
+        raise InputError(
+            f"mode {model_config.mode!r} trains on adjacent pairs, but {data_root} is a HumanML3D folder of single "
+            "segments: use a sequential-layout folder, or --mode t2m"
+        )
+    for split in ("train", "val"):
+        check_split(data_root, split)
+    prepare_model_folder(run, model_config, runtime)
+    ae_path = run / AUTOENCODER_FILE
+    if not ae_path.is_file():
+        raise CheckpointError(
+            f"{ae_path} not found: train the autoencoder into this folder first (seqmotion train autoencoder "
+            f"--out {run} ...)"
+        )
+    normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
+    train_set, val_set, collate, text_pairs = _generator_data(data_root, data_format, normalizer, model_config)
+    data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+                 "train_items": len(train_set), "val_items": len(val_set)}
+    sentences, tokens = text_feature_requests(model_config, text_pairs)
+    cache = prepare_text_features(model_config, run, runtime, sentences, tokens, text_features)
+
+    torch.manual_seed(train_config.seed)
+    model = SequentialMotionGenerator(model_config, cache)
+    try:
+        model.autoencoder.load_state_dict(_autoencoder_weights(ae_path))
+    except RuntimeError as exc:
+        raise CheckpointError(f"{ae_path} does not fit this model config (trained with other sizes?)") from exc
+    model.to(runtime.device)
+    optimizer = torch.optim.Adam(model.parameter_groups(train_config.lr, train_config.decoder_lr_scale))
+
+    def train_step(network: nn.Module, batch: PairBatch) -> tuple[torch.Tensor, dict[str, float]]:
+        output = network(batch.first, batch.second)
+        return output.loss, output.losses.as_floats()
+
+    def eval_step(network: nn.Module, batch: PairBatch) -> dict[str, float]:
+        output = network.forward_pair(batch.first, batch.second, teacher_forcing=False, use_prior=True)
+        return output.losses.as_floats()
+
+    def save() -> None:
+        save_weights(run / GENERATOR_FILE, model.state_dict())
+
+    if not resume:
+        reset_stage_files(run, "generator", runtime)
+    # Data loading and text encoding, for the record (not part of the resumable training time).
+    setup_s = time.perf_counter() - started
+    loop = TrainingLoop(stage="generator", model=model, optimizer=optimizer, config=train_config, runtime=runtime,
+                        run_dir=run, train_step=train_step, eval_step=eval_step, save_weights=save,
+                        clip_groups=gradient_clip_groups(model), tensorboard=tensorboard)
+    curriculum = LengthCurriculum.from_configs(model_config, train_config)
+    state = CurriculumState()
+    if resume and loop.resume() and "curriculum" in loop.state.extra:
+        state = CurriculumState.from_dict(loop.state.extra["curriculum"], curriculum)
+    write_stage_record(run, train_config, {**data_info, "curriculum_stages": list(curriculum.stages)}, runtime, None,
+                       command)
+    try:
+        state, stop_reason, metrics = _segmented_training(loop, train_config, curriculum, state, train_set, val_set,
+                                                        collate)
+        loop.checkpoint()
+    finally:
+        loop.close()
+    result = StageResult(stage="generator", steps=loop.state.step, epochs=loop.state.epoch,
+                         wall_time_s=loop.elapsed_s, stop_reason=stop_reason, metrics=metrics,
+                         weights=run / GENERATOR_FILE, model=model,
+                         extra={"setup_s": round(setup_s, 2),
+                                "curriculum_state": {**state.to_dict(), "best_loss": _json_float(state.best_loss)}})
+    write_stage_record(run, train_config, {**data_info, "curriculum_stages": list(curriculum.stages)}, runtime,
+                       result, command)
+    return result
+
+
+def _generator_data(data_root: str | os.PathLike[str], data_format: DataFormat, normalizer: Normalizer,
+                    config: ModelConfig) -> tuple[PairDatasetLike, PairDatasetLike, Callable[[list], PairBatch],
+                                                  list[tuple[SegmentText, SegmentText]]]:
+    """Train / val datasets of the layout, their collate function and every (A, B) caption pair."""
+    dataset_class = SegmentPairDataset if data_format == "sequential" else SingleSegmentDataset
+    # One split at a time, so the raw features of one are freed before the next is read.
+    train_set, val_set = (dataset_class(load_split(data_root, split, data_format), normalizer, config.unit_length,
+                                        config.max_segment_frames) for split in ("train", "val"))
+    if isinstance(train_set, SegmentPairDataset) and isinstance(val_set, SegmentPairDataset):
+        text_pairs = train_set.all_texts() + val_set.all_texts()
+        collate: Callable[[list], PairBatch] = collate_pairs
+    else:
+        # A clip may land in either half of a batch; t2m reads no previous text.
+        text_pairs = [(t, t) for t in train_set.all_texts() + val_set.all_texts()]
+        collate = collate_single_as_pairs
+    if len(train_set) == 0:
+        raise DataFormatError(f"{data_root} has no training segment of at least {config.unit_length} frames")
+    return train_set, val_set, collate, text_pairs
+
+
+def _segmented_training(loop: TrainingLoop, config: GeneratorTrainConfig, curriculum: LengthCurriculum,
+                        state: CurriculumState, train_set: PairDatasetLike, val_set: PairDatasetLike,
+                        collate: Callable[[list], PairBatch]) -> tuple[CurriculumState, str, dict[str, float]]:
+    """Sub-epochs until the curriculum, ``epochs`` or ``max_steps`` ends; (state, stop reason, last metrics)."""
+    runtime = loop.runtime
+    # Fewer items than ranks would leave some rank without a batch.
+    minimum = runtime.world_size
+    metrics: dict[str, float] = {}
+    while not state.finished:
+        if config.epochs is not None and loop.state.epoch >= config.epochs:
+            return state, "epochs", metrics
+        limit = state.limit(curriculum)
+        subset = train_set.subset_up_to(limit)
+        if len(subset) < minimum:
+            log.info("no training pair within %d snippets; next stage", limit)
+            state = state.next_stage(curriculum)
+            continue
+        epoch = loop.train_epoch(subset, collate, max_batches=config.sub_epoch_steps,
+                                 description=f"generator <={limit} snippets, sub-epoch {state.sub_epochs + 1}")
+        if not epoch.completed:
+            return state, "max_steps", metrics
+        val_subset = val_set.subset_up_to(limit)
+        # Early stages can be shorter than every val pair; then the whole val split decides.
+        val = loop.evaluate(val_subset if len(val_subset) >= minimum else val_set, collate)
+        # Without val pairs the (all-ranks) training loss decides, so every rank takes the same turn.
+        val_loss = val["val_loss"] if "val_loss" in val else all_reduce_mean(epoch.metrics["loss"], runtime)
+        metrics = {**{f"train_{k}": v for k, v in epoch.metrics.items()}, **val}
+        loop.log_validation(metrics, {"max_snippets": limit, "sub_epoch": state.sub_epochs + 1,
+                                      "train_items": len(subset)})
+        state = state.after_validation(curriculum, val_loss)
+        loop.finish_epoch({"curriculum": state.to_dict()})
+    return state, "curriculum", metrics
+
+
+def _autoencoder_weights(path: Path) -> dict[str, torch.Tensor]:
+    weights = load_weights(path)
+    if not any(k.startswith("encoder.") for k in weights):
+        raise CheckpointError(f"{path} does not hold a motion autoencoder")
+    return weights
+
+
+def _json_float(value: float) -> float | None:
+    return value if math.isfinite(value) else None

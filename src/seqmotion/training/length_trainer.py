@@ -1,0 +1,128 @@
+"""Stage 3: the text-to-length estimator (T2M's ``length_est_bigru``, SPECS §2.3).
+
+Cross-entropy between the estimator's logits and the number of 4-frame snippets of each
+caption's motion, Adam, gradient-norm clip 0.5. The frozen token features come from the same
+cache file as the generator's, computed once before the first step. Writes
+``length.safetensors``; like the official generation, inference uses the latest weights
+rather than the best validation ones.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from seqmotion.errors import DataFormatError
+from seqmotion.model import FrozenTextFeatureCache, LengthEstimator, ModelConfig, length_loss
+from seqmotion.pretrained import LENGTH_FILE
+from seqmotion.training.checkpoint import save_weights
+from seqmotion.training.config import LengthTrainConfig
+from seqmotion.training.datasets import (
+    TextLengthBatch,
+    TextLengthDataset,
+    check_split,
+    collate_text_lengths,
+    detect_data_format,
+    load_split,
+    training_normalizer,
+)
+from seqmotion.training.distributed import Runtime
+from seqmotion.training.loop import (
+    StageResult,
+    TrainingLoop,
+    folder_normalizer,
+    prepare_model_folder,
+    prepare_text_features,
+    reset_stage_files,
+    single_process_runtime,
+    write_stage_record,
+)
+
+log = logging.getLogger(__name__)
+
+def train_length(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
+                 train_config: LengthTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
+                 tensorboard: bool = False, command: Sequence[str] | None = None,
+                 text_features: FrozenTextFeatureCache | None = None) -> StageResult:
+    """Train (or resume training) the length estimator of the model in ``run_dir`` on ``data_root``."""
+    started = time.perf_counter()
+    runtime = runtime or single_process_runtime(train_config.device)
+    run = Path(run_dir)
+    data_format = detect_data_format(data_root)
+    for split in ("train", "val"):
+        check_split(data_root, split)
+    prepare_model_folder(run, model_config, runtime)
+    folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
+    unit, frames = model_config.unit_length, model_config.max_segment_frames
+    train_set = TextLengthDataset(load_split(data_root, "train", data_format), unit, frames)
+    val_set = TextLengthDataset(load_split(data_root, "val", data_format), unit, frames)
+    if len(train_set) == 0:
+        raise DataFormatError(f"{data_root} has no training caption with a motion of at least {unit} frames")
+    data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+                 "train_items": len(train_set), "val_items": len(val_set)}
+    use_tagged = model_config.local_text_encoder == "glove"
+
+    def local_texts(batch: TextLengthBatch) -> list[str]:
+        return [t.tagged if use_tagged else t.text for t in batch.texts]
+
+    all_texts = sorted({t.tagged if use_tagged else t.text for t, _ in (*train_set.items, *val_set.items)})
+    cache = prepare_text_features(model_config, run, runtime, (), all_texts, text_features)
+
+    torch.manual_seed(train_config.seed)
+    model = LengthEstimator(model_config).to(runtime.device)
+    optimizer = torch.optim.Adam(model.parameters(), lr=train_config.lr)
+    device = runtime.device
+
+    def metrics_of(network: nn.Module, batch: TextLengthBatch) -> tuple[torch.Tensor, dict[str, float]]:
+        tokens, lengths = cache.token_features(local_texts(batch))
+        logits = network(tokens.to(device, non_blocking=True), lengths)
+        target = batch.num_snippets.to(device)
+        loss = length_loss(logits, target)
+        accuracy = (logits.argmax(dim=-1) == target).float().mean()
+        # Mean distance in snippets between the most likely count and the truth.
+        error = (logits.argmax(dim=-1) - target).abs().float().mean()
+        return loss, {"loss": float(loss.detach()), "accuracy": float(accuracy), "snippet_error": float(error)}
+
+    def eval_step(network: nn.Module, batch: TextLengthBatch) -> dict[str, float]:
+        return metrics_of(network, batch)[1]
+
+    def save() -> None:
+        save_weights(run / LENGTH_FILE, model.state_dict())
+
+    if not resume:
+        reset_stage_files(run, "length", runtime)
+    # Data loading and text encoding, for the record (not part of the resumable training time).
+    setup_s = time.perf_counter() - started
+    loop = TrainingLoop(stage="length", model=model, optimizer=optimizer, config=train_config, runtime=runtime,
+                        run_dir=run, train_step=metrics_of, eval_step=eval_step, save_weights=save,
+                        tensorboard=tensorboard)
+    if resume:
+        loop.resume()
+    write_stage_record(run, train_config, data_info, runtime, None, command)
+    metrics: dict[str, float] = {}
+    try:
+        while train_config.epochs is None or loop.state.epoch < train_config.epochs:
+            epoch = loop.train_epoch(train_set, collate_text_lengths, validation=(val_set, collate_text_lengths),
+                                     description=f"length epoch {loop.state.epoch + 1}")
+            if epoch.completed or epoch.steps:  # each epoch end, and where max_steps cut one short
+                metrics = {**{f"train_{k}": v for k, v in epoch.metrics.items()},
+                           **loop.evaluate(val_set, collate_text_lengths)}
+                loop.log_validation(metrics)
+            if not epoch.completed:
+                break
+            loop.finish_epoch()
+        loop.checkpoint()
+    finally:
+        loop.close()
+    result = StageResult(stage="length", steps=loop.state.step, epochs=loop.state.epoch, wall_time_s=loop.elapsed_s,
+                         stop_reason="max_steps" if loop.reached_max_steps else "epochs", metrics=metrics,
+                         weights=run / LENGTH_FILE, model=model,
+                         extra={"setup_s": round(setup_s, 2)})
+    write_stage_record(run, train_config, data_info, runtime, result, command)
+    return result

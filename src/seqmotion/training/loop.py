@@ -1,0 +1,516 @@
+"""The loop every training stage shares, and the model folder it trains into.
+
+:class:`TrainingLoop` runs optimiser steps over a dataset, one epoch at a time, and owns
+everything that is the same for the three stages:
+
+* **resume after a kill**: ``state/<stage>_latest.pt`` holds the weights, optimiser, grad
+  scaler, RNG states, the step / epoch / batch-in-epoch counters and the stage's own
+  counters (``extra``, e.g. the curriculum). It is written atomically every
+  ``checkpoint_every`` steps, when ``max_steps`` stops a run and at every epoch end. The order
+  of batches is a function of (seed, epoch) alone, so a resumed run skips the batches it
+  already did and continues bit for bit as if it had never stopped (on CPU);
+* a tqdm progress bar on stderr (rank 0), a CSV log per stage (``logs/<stage>_train.csv``
+  and ``logs/<stage>_val.csv``) and optionally TensorBoard (``logs/tensorboard/<stage>``);
+* mixed precision on CUDA only (``torch.autocast`` float16 + ``GradScaler``);
+* data-parallel training under ``torchrun``: DistributedDataParallel and a
+  :class:`~torch.utils.data.DistributedSampler` shard; only rank 0 writes files.
+
+Validation runs in a forked RNG seeded with the training seed, so it sees the same noise each
+time and does not shift the training RNG stream (a resumed run would otherwise diverge).
+
+The rest of the module prepares the model folder (:mod:`seqmotion.pretrained`): it writes
+``model_config.json`` or refuses a folder holding another config, fixes the normaliser, and
+writes ``train_<stage>.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import shlex
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+import torch.distributed as dist
+from torch import nn
+from torch.nn.parallel import DistributedDataParallel
+from torch.utils.data import DataLoader, Dataset, DistributedSampler
+from tqdm import tqdm
+
+from seqmotion import __version__
+from seqmotion.errors import CheckpointError, InputError
+from seqmotion.model.config import ModelConfig
+from seqmotion.model.text import FrozenTextFeatureCache, build_text_feature_cache
+from seqmotion.pretrained import MODEL_CONFIG_FILE, NORMALIZER_FILE, load_normalizer, save_normalizer
+from seqmotion.representation import Normalizer
+from seqmotion.training.checkpoint import load_training_state, save_json, save_training_state
+from seqmotion.training.config import StageTrainConfig
+from seqmotion.training.csvlog import MetricsLog
+from seqmotion.training.distributed import Runtime, choose_device
+
+log = logging.getLogger(__name__)
+
+STATE_DIR = "state"
+LOG_DIR = "logs"
+CACHE_DIR = "cache"
+TEXT_CACHE_FILE = "text_features.safetensors"
+_STATE_FORMAT = 1
+
+TrainStep = Callable[[nn.Module, Any], tuple[torch.Tensor, dict[str, float]]]
+"""(network, batch) -> (loss to backpropagate, float metrics of the batch)."""
+EvalStep = Callable[[nn.Module, Any], dict[str, float]]
+"""(model, batch) -> float metrics of the batch (means over its items), one of them ``loss``."""
+
+
+def batch_size_of(batch: Any) -> int:
+    """Number of items in a collated batch (a tensor's first dim, or ``len``)."""
+    return int(batch.shape[0]) if isinstance(batch, torch.Tensor) else len(batch)
+
+
+@dataclasses.dataclass
+class LoopState:
+    """Counters that a checkpoint saves; ``extra`` is the stage's own (plain numbers only)."""
+
+    step: int = 0
+    epoch: int = 0  # epochs completed
+    batch_in_epoch: int = 0  # batches of the current epoch already trained
+    elapsed_s: float = 0.0
+    extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class EpochResult:
+    """What one :meth:`TrainingLoop.train_epoch` call did: mean metrics, and whether the epoch is done."""
+
+    metrics: dict[str, float]
+    steps: int
+    completed: bool
+
+
+class TrainingLoop:
+    """Optimiser steps, checkpoints, logs and validation of one stage (see the module docstring).
+
+    ``clip_groups`` are the parameter groups whose gradient norm is clipped separately to
+    ``config.grad_clip`` (default: all trainable parameters together). ``save_weights`` writes
+    the stage's weights file; it is called with every checkpoint, on rank 0.
+    """
+
+    def __init__(self, *, stage: str, model: nn.Module, optimizer: torch.optim.Optimizer,
+                 config: StageTrainConfig, runtime: Runtime, run_dir: Path, train_step: TrainStep,
+                 eval_step: EvalStep, save_weights: Callable[[], None],
+                 clip_groups: Sequence[Sequence[nn.Parameter]] | None = None, tensorboard: bool = False) -> None:
+        self.stage = stage
+        self.model = model
+        self.optimizer = optimizer
+        self.config = config
+        self.runtime = runtime
+        self.run_dir = Path(run_dir)
+        self.train_step_fn = train_step
+        self.eval_step_fn = eval_step
+        self.save_weights_fn = save_weights
+        trainable = [p for p in model.parameters() if p.requires_grad]
+        self.clip_groups = [list(g) for g in clip_groups] if clip_groups is not None else [trainable]
+        self.network: nn.Module = model
+        if runtime.distributed:
+            device_ids = [runtime.device.index] if runtime.device.type == "cuda" else None
+            self.network = DistributedDataParallel(model, device_ids=device_ids)
+        self.scaler = torch.amp.GradScaler("cuda", enabled=runtime.use_amp)
+        self.state = LoopState()
+        self._session_start = time.perf_counter()
+        self._elapsed_at_start = 0.0
+        self.train_log: MetricsLog | None = None
+        self.val_log: MetricsLog | None = None
+        if runtime.is_main:
+            logs = self.run_dir / LOG_DIR
+            board = logs / "tensorboard" / stage if tensorboard else None
+            self.train_log = MetricsLog(logs / f"{stage}_train.csv", board)
+            self.val_log = MetricsLog(logs / f"{stage}_val.csv", board)
+
+    # Paths ---------------------------------------------------------------------------------
+
+    @property
+    def state_path(self) -> Path:
+        return self.run_dir / STATE_DIR / f"{self.stage}_latest.pt"
+
+    @property
+    def reached_max_steps(self) -> bool:
+        return self.config.max_steps is not None and self.state.step >= self.config.max_steps
+
+    @property
+    def elapsed_s(self) -> float:
+        """Training wall time over all sessions of this stage (resumes included)."""
+        return self._elapsed_at_start + time.perf_counter() - self._session_start
+
+    # Resume --------------------------------------------------------------------------------
+
+    def resume(self) -> bool:
+        """Load ``state/<stage>_latest.pt`` if it exists; True when training continues from it."""
+        if not self.state_path.exists():
+            return False
+        saved = load_training_state(self.state_path)
+        if not isinstance(saved, dict) or saved.get("format") != _STATE_FORMAT or saved.get("stage") != self.stage:
+            raise CheckpointError(f"{self.state_path} is not a {self.stage} training state of this seqmotion")
+        try:
+            self.model.load_state_dict(saved["model"])
+            self.optimizer.load_state_dict(saved["optimizer"])
+        except (KeyError, RuntimeError, ValueError) as exc:
+            raise CheckpointError(
+                f"cannot resume from {self.state_path} (it was written for another model or optimiser): {exc}; "
+                "pass --no-resume to start over"
+            ) from exc
+        self.scaler.load_state_dict(saved["scaler"])
+        counters = saved["counters"]
+        self.state = LoopState(step=int(counters["step"]), epoch=int(counters["epoch"]),
+                               batch_in_epoch=int(counters["batch_in_epoch"]),
+                               elapsed_s=float(counters["elapsed_s"]), extra=dict(saved["extra"]))
+        self._elapsed_at_start = self.state.elapsed_s
+        self._session_start = time.perf_counter()
+        if self.runtime.is_main:
+            torch.set_rng_state(saved["rng_cpu"])
+            if self.runtime.device.type == "cuda" and "rng_cuda" in saved:
+                torch.cuda.set_rng_state(saved["rng_cuda"], self.runtime.device)
+        else:
+            # Only rank 0's RNG is saved; other ranks get a fresh stream of their own.
+            torch.manual_seed(self.config.seed + 7919 * self.runtime.rank + self.state.step)
+        log.info("resumed %s from %s at step %d (epoch %d, batch %d)", self.stage, self.state_path,
+                 self.state.step, self.state.epoch, self.state.batch_in_epoch)
+        return True
+
+    def checkpoint(self) -> None:
+        """Write the resume state and the stage's weights (rank 0, atomically)."""
+        if not self.runtime.is_main:
+            return
+        self.state.elapsed_s = self.elapsed_s
+        saved: dict[str, Any] = {
+            "format": _STATE_FORMAT,
+            "stage": self.stage,
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "scaler": self.scaler.state_dict(),
+            "rng_cpu": torch.get_rng_state(),
+            "counters": {"step": self.state.step, "epoch": self.state.epoch,
+                         "batch_in_epoch": self.state.batch_in_epoch, "elapsed_s": self.state.elapsed_s},
+            "extra": dict(self.state.extra),
+        }
+        if self.runtime.device.type == "cuda":
+            saved["rng_cuda"] = torch.cuda.get_rng_state(self.runtime.device)
+        save_training_state(self.state_path, saved)
+        self.save_weights_fn()
+
+    # Training ------------------------------------------------------------------------------
+
+    def epoch_batches(self, num_items: int, max_batches: int | None = None) -> list[list[int]]:
+        """This rank's batches of the current epoch: a (seed, epoch) shuffle, sharded over ranks.
+
+        The last partial batch is dropped (T2M's ``drop_last``) unless it is the only one.
+        """
+        if num_items == 0:
+            return []
+        sampler = DistributedSampler(range(num_items), num_replicas=self.runtime.world_size, rank=self.runtime.rank,
+                                     shuffle=True, seed=self.config.seed, drop_last=True)
+        sampler.set_epoch(self.state.epoch)
+        indices = list(sampler)
+        size = self.config.batch_size
+        batches = [indices[i : i + size] for i in range(0, len(indices), size)]
+        if len(batches) > 1 and len(batches[-1]) < size:
+            batches.pop()
+        return batches[:max_batches] if max_batches is not None else batches
+
+    def train_epoch(self, dataset: Dataset, collate: Callable[[list], Any], *, max_batches: int | None = None,
+                    description: str = "", validation: tuple[Dataset, Callable[[list], Any]] | None = None,
+                    ) -> EpochResult:
+        """Train the rest of the current epoch (from ``state.batch_in_epoch``) or until ``max_steps``.
+
+        Does not end the epoch: call :meth:`finish_epoch` after any validation the stage does at
+        the epoch's end. ``validation`` is used for the extra ``eval_every`` validations.
+        """
+        batches = self.epoch_batches(len(dataset), max_batches)
+        start = min(self.state.batch_in_epoch, len(batches))
+        loader = DataLoader(
+            dataset, batch_sampler=batches[start:], collate_fn=collate, num_workers=self.config.workers,
+            # An own generator: creating the iterator must not draw from the global RNG.
+            generator=torch.Generator().manual_seed(self.config.seed),
+        )
+        bar = tqdm(total=len(batches), initial=start, desc=description or self.stage, unit="step",
+                   file=sys.stderr, leave=False, disable=not (self.runtime.is_main and self.config.progress))
+        totals: dict[str, float] = {}
+        window: dict[str, float] = {}
+        window_steps, steps = 0, 0
+        window_start = time.perf_counter()
+        self.model.train()
+        try:
+            for batch in loader:
+                if self.reached_max_steps:
+                    break
+                metrics = self._optimizer_step(batch)
+                self.state.step += 1
+                self.state.batch_in_epoch += 1
+                steps += 1
+                window_steps += 1
+                for key, value in metrics.items():
+                    totals[key] = totals.get(key, 0.0) + value
+                    window[key] = window.get(key, 0.0) + value
+                bar.update(1)
+                bar.set_postfix(loss=f"{metrics.get('loss', float('nan')):.4f}")
+                if self.state.step % self.config.log_every == 0:
+                    seconds = time.perf_counter() - window_start
+                    self._log_train({k: v / window_steps for k, v in window.items()}, window_steps / seconds)
+                    window, window_steps, window_start = {}, 0, time.perf_counter()
+                if validation is not None and self.config.eval_every and self.state.step % self.config.eval_every == 0:
+                    self.log_validation(self.evaluate(*validation))
+                if self.state.step % self.config.checkpoint_every == 0:
+                    self.checkpoint()
+        finally:
+            bar.close()
+        completed = self.state.batch_in_epoch >= len(batches)
+        if not completed:
+            self.checkpoint()  # stopped by max_steps: keep the exact position for a resume
+        return EpochResult(metrics={k: v / steps for k, v in totals.items()} if steps else {}, steps=steps,
+                           completed=completed)
+
+    def finish_epoch(self, extra: Mapping[str, Any] | None = None) -> None:
+        """End the current epoch (counters and the stage's ``extra``) and checkpoint."""
+        self.state.epoch += 1
+        self.state.batch_in_epoch = 0
+        if extra is not None:
+            self.state.extra = dict(extra)
+        self.checkpoint()
+
+    def _optimizer_step(self, batch: Any) -> dict[str, float]:
+        amp = self.runtime.use_amp
+        with torch.autocast(device_type="cuda", dtype=torch.float16, enabled=amp):
+            loss, metrics = self.train_step_fn(self.network, batch)
+        self.optimizer.zero_grad(set_to_none=True)
+        self.scaler.scale(loss).backward()
+        if amp:
+            self.scaler.unscale_(self.optimizer)
+        norms = [torch.nn.utils.clip_grad_norm_(group, self.config.grad_clip or math.inf) for group in self.clip_groups
+                 if group]
+        if amp:
+            self.scaler.step(self.optimizer)  # skips the update itself when a gradient is inf / NaN
+            self.scaler.update()
+        elif all(bool(torch.isfinite(n)) for n in norms):
+            self.optimizer.step()
+        else:
+            # Every rank sees the same all-reduced gradients, so they all skip together.
+            log.warning("%s step %d: non-finite gradient, update skipped", self.stage, self.state.step + 1)
+        return metrics
+
+    # Validation ----------------------------------------------------------------------------
+
+    @torch.no_grad()
+    def evaluate(self, dataset: Dataset, collate: Callable[[list], Any], max_batches: int | None = None,
+                 ) -> dict[str, float]:
+        """Item-weighted mean metrics over (the first ``max_batches`` batches of) ``dataset``, all ranks together."""
+        limit = self.config.val_max_batches if max_batches is None else max_batches
+        count = len(dataset)
+        if limit is not None:
+            count = min(count, limit * self.config.batch_size * self.runtime.world_size)
+        indices = list(range(self.runtime.rank, count, self.runtime.world_size))
+        size = self.config.batch_size
+        batches = [indices[i : i + size] for i in range(0, len(indices), size)]
+        sums: dict[str, float] = {}
+        items = 0
+        devices = [self.runtime.device] if self.runtime.device.type == "cuda" else []
+        self.model.eval()
+        try:
+            with torch.random.fork_rng(devices=devices):
+                torch.manual_seed(self.config.seed)
+                for batch in DataLoader(dataset, batch_sampler=batches, collate_fn=collate, num_workers=0):
+                    with torch.autocast(device_type="cuda", dtype=torch.float16, enabled=self.runtime.use_amp):
+                        metrics = self.eval_step_fn(self.model, batch)
+                    weight = batch_size_of(batch)
+                    items += weight
+                    for key, value in metrics.items():
+                        sums[key] = sums.get(key, 0.0) + value * weight
+        finally:
+            self.model.train()
+        keys = sorted(sums)
+        if self.runtime.distributed:
+            # A rank whose shard was empty has no keys; agree on the union first.
+            gathered: list[list[str] | None] = [None] * self.runtime.world_size
+            dist.all_gather_object(gathered, keys)
+            keys = sorted({k for rank_keys in gathered for k in rank_keys or ()})
+            totals = torch.tensor([*(sums.get(k, 0.0) for k in keys), float(items)], dtype=torch.float64,
+                                  device=self.runtime.device)
+            dist.all_reduce(totals)
+            sums = dict(zip(keys, totals[:-1].tolist(), strict=True))
+            items = int(totals[-1].item())
+        if items == 0:
+            return {}
+        return {f"val_{k}": sums[k] / items for k in keys}
+
+    # Logs ----------------------------------------------------------------------------------
+
+    def _log_train(self, metrics: Mapping[str, float], steps_per_s: float) -> None:
+        if self.train_log is None:
+            return
+        row: dict[str, float | int | str] = {"step": self.state.step, "epoch": self.state.epoch,
+                                             "lr": self.optimizer.param_groups[0]["lr"],
+                                             "steps_per_s": round(steps_per_s, 4)}
+        row.update(metrics)
+        self.train_log.write(row, step=self.state.step)
+
+    def log_validation(self, metrics: Mapping[str, float],
+                       columns: Mapping[str, float | int | str] | None = None) -> None:
+        """One row of the validation log (rank 0); ``columns`` are stage-specific fields put first."""
+        if self.val_log is None or not metrics:
+            return
+        row: dict[str, float | int | str] = {"step": self.state.step, "epoch": self.state.epoch, **(columns or {})}
+        row.update(metrics)
+        self.val_log.write(row, step=self.state.step)
+        log.info("%s step %d: %s", self.stage, self.state.step,
+                 ", ".join(f"{k} {v:.4f}" for k, v in metrics.items()))
+
+    def close(self) -> None:
+        for metrics_log in (self.train_log, self.val_log):
+            if metrics_log is not None:
+                metrics_log.close()
+
+
+# Model folder --------------------------------------------------------------------------------
+
+
+def resolve_device(requested: str) -> torch.device:
+    """``auto`` -> CUDA when available, else CPU; an explicit ``cuda`` without a GPU is an InputError."""
+    device = choose_device(requested)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise InputError(f"--device {requested} asked for, but CUDA is not available here; use --device cpu")
+    return device
+
+
+def single_process_runtime(device: str) -> Runtime:
+    """The runtime of a plain (not torchrun) process."""
+    return Runtime(device=resolve_device(device))
+
+
+def barrier(runtime: Runtime) -> None:
+    """Wait for every rank (no-op in a single process)."""
+    if runtime.distributed and dist.is_initialized():
+        dist.barrier()
+
+
+def config_differences(saved: ModelConfig, requested: ModelConfig) -> list[str]:
+    """``field: saved -> requested`` for every field that differs."""
+    a, b = saved.to_dict(), requested.to_dict()
+    return [f"{k}: {a[k]!r} -> {b[k]!r}" for k in sorted(a) if a[k] != b[k]]
+
+
+def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runtime) -> None:
+    """Write ``model_config.json``, or check that the folder's one is ``model_config``.
+
+    A folder that holds a model trained with another config is refused (an InputError naming
+    the fields that differ), since its stages would not fit together.
+    """
+    path = run_dir / MODEL_CONFIG_FILE
+    if path.is_file():
+        saved = ModelConfig.load(path)
+        differences = config_differences(saved, model_config)
+        if differences:
+            raise InputError(
+                f"{run_dir} holds a model trained with another config ({'; '.join(differences)}); "
+                "use a new --out or the same --preset, --mode and ablation options as before"
+            )
+        return
+    if runtime.is_main:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        model_config.save(path)
+
+
+def folder_normalizer(run_dir: Path, data_normalizer: Callable[[], Normalizer], runtime: Runtime) -> Normalizer:
+    """The folder's normaliser if an earlier stage fixed one, else the data's (then saved).
+
+    Every stage of a model must read features normalised the same way, even when a later stage
+    trains on another folder; the first stage's statistics win.
+    """
+    if (run_dir / NORMALIZER_FILE).is_file():
+        return load_normalizer(run_dir)
+    normalizer = data_normalizer()
+    if runtime.is_main:
+        save_normalizer(run_dir, normalizer)
+    barrier(runtime)
+    return normalizer
+
+
+def reset_stage_files(run_dir: Path, stage: str, runtime: Runtime) -> None:
+    """Remove a stage's resume state and logs, to start it over."""
+    if runtime.is_main:
+        (run_dir / STATE_DIR / f"{stage}_latest.pt").unlink(missing_ok=True)
+        for name in (f"{stage}_train.csv", f"{stage}_val.csv"):
+            (run_dir / LOG_DIR / name).unlink(missing_ok=True)
+    barrier(runtime)
+
+
+def prepare_text_features(config: ModelConfig, run_dir: Path, runtime: Runtime, sentence_texts: Sequence[str],
+                          token_texts: Sequence[str], text_features: FrozenTextFeatureCache | None = None,
+                          ) -> FrozenTextFeatureCache:
+    """Frozen text features of every text a stage will read, encoded once before its first step.
+
+    They are kept in ``cache/text_features.safetensors`` of the model folder, so a resumed
+    run or a later stage encodes nothing it has seen. ``text_features`` replaces the encoders
+    the config names (tests pass fakes). Rank 0 encodes and saves; the other ranks read the file.
+    """
+    cache_path = run_dir / CACHE_DIR / TEXT_CACHE_FILE
+
+    def build() -> FrozenTextFeatureCache:
+        return build_text_feature_cache(config, device=runtime.device, cache_path=cache_path)
+
+    cache = text_features
+    if runtime.is_main or cache is not None:
+        cache = build() if cache is None else cache
+        log.info("text features for %d sentence and %d token texts (cache %s)", len(set(sentence_texts)),
+                 len(set(token_texts)), cache_path)
+        cache.precompute(sentence_texts=sentence_texts, token_texts=token_texts)
+        if runtime.is_main:
+            cache.save()
+    barrier(runtime)
+    if cache is None:
+        cache = build()  # reads what rank 0 saved
+        cache.precompute(sentence_texts=sentence_texts, token_texts=token_texts)
+    return cache
+
+
+@dataclasses.dataclass(frozen=True)
+class StageResult:
+    """What a stage did: counters, wall time, why it stopped, last metrics and the weights it wrote.
+
+    ``stop_reason`` is ``"epochs"``, ``"max_steps"`` or (generator) ``"curriculum"``; ``model`` is
+    the trained network itself (unwrapped, on its training device).
+    """
+
+    stage: str
+    steps: int
+    epochs: int
+    wall_time_s: float
+    stop_reason: str
+    metrics: dict[str, float]
+    weights: Path
+    extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+    model: nn.Module | None = dataclasses.field(default=None, repr=False, compare=False)
+
+
+def write_stage_record(run_dir: Path, config: StageTrainConfig, data: Mapping[str, Any], runtime: Runtime,
+                       result: StageResult | None, command: Sequence[str] | None) -> None:
+    """``train_<stage>.json``: the training config, data, device, command and (when done) the result."""
+    if not runtime.is_main:
+        return
+    record: dict[str, Any] = {
+        "seqmotion_version": __version__,
+        "train_config": config.to_dict(),
+        "data": dict(data),
+        "device": str(runtime.device),
+        "world_size": runtime.world_size,
+        "torch_threads": torch.get_num_threads(),
+        "command": None if command is None else shlex.join(command),
+    }
+    if result is not None:
+        record.update({
+            "steps": result.steps, "epochs": result.epochs, "wall_time_s": round(result.wall_time_s, 2),
+            "stop_reason": result.stop_reason, "final_metrics": result.metrics, **result.extra,
+        })
+    save_json(run_dir / f"train_{config.stage}.json", record)

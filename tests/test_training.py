@@ -1,0 +1,631 @@
+"""Training: datasets, curriculum, the shared loop (resume, DDP), the three stages and the CLI."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from model_fakes import FakeSentenceEncoder, FakeTokenEncoder, fake_cache
+from seqmotion.cli import main
+from seqmotion.data import (
+    Caption,
+    Segment,
+    SequentialSample,
+    load_mean_std,
+    write_mean_std,
+    write_sequential_sample,
+    write_split,
+)
+from seqmotion.model import FrozenTextFeatureCache, ModelConfig, MotionAutoencoder, SequentialMotionGenerator
+from seqmotion.pretrained import load_normalizer
+from seqmotion.representation import compute_mean_std
+from seqmotion.training.autoencoder_trainer import train_autoencoder
+from seqmotion.training.checkpoint import load_json, load_weights
+from seqmotion.training.config import (
+    AutoencoderTrainConfig,
+    GeneratorTrainConfig,
+    StageTrainConfig,
+    curriculum_stages,
+    train_preset,
+)
+from seqmotion.training.datasets import (
+    MotionStore,
+    MotionWindowDataset,
+    SegmentPairDataset,
+    SingleSegmentDataset,
+    TextLengthDataset,
+    collate_pairs,
+    collate_single_as_pairs,
+    crop_pair,
+    detect_data_format,
+    load_split,
+    training_normalizer,
+)
+from seqmotion.training.generator_trainer import (
+    CurriculumState,
+    LengthCurriculum,
+    text_feature_requests,
+    train_generator,
+)
+from seqmotion.training.length_trainer import train_length
+
+TESTS_DIR = Path(__file__).resolve().parent
+TINY = ModelConfig.preset("tiny")
+
+_CAPTIONS = (
+    ("a person walks forward", "a/DET person/NOUN walk/VERB forward/ADV"),
+    ("he sits down", "he/PRON sit/VERB down/ADV"),
+    ("then waves with the left hand", "then/ADV wave/VERB with/ADP the/DET left/ADJ hand/NOUN"),
+    ("someone jumps twice", "someone/PRON jump/VERB twice/ADV"),
+    ("and turns around", "and/CCONJ turn/VERB around/ADV"),
+)
+
+
+def make_sequential_dataset(root: Path, num_sequences: int = 12, seed: int = 0) -> Path:
+    """A small sequential dataset of smooth random motions, 8-80 frames per segment (2-20 snippets)."""
+    rng = np.random.default_rng(seed)
+    names: dict[str, list[str]] = {"train": [], "val": [], "test": []}
+    train_features = []
+    for i in range(num_sequences):
+        split = "train" if i < 0.6 * num_sequences else "val" if i < 0.8 * num_sequences else "test"
+        segments = []
+        for _ in range(int(rng.integers(2, 4))):
+            frames = int(rng.integers(8, 80))
+            features = np.cumsum(rng.normal(scale=0.1, size=(frames, 263)), axis=0) + rng.normal(size=263)
+            text, tokens = _CAPTIONS[int(rng.integers(len(_CAPTIONS)))]
+            segments.append(Segment(features=features, caption=Caption(text, tuple(tokens.split()))))
+            if split == "train":
+                train_features.append(features)
+        sample = SequentialSample(name=f"seq{i:03d}", segments=tuple(segments))
+        write_sequential_sample(root, sample)
+        names[split].append(sample.name)
+    write_mean_std(root, *compute_mean_std(train_features))
+    for split, split_names in names.items():
+        write_split(root, split, split_names)
+    return root
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_torch_thread():
+    # Tiny models gain nothing from a second thread, and on a shared machine a waiting OpenMP
+    # thread stalls every operation (10x slower steps were measured); restore torch's choice after.
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(previous)
+
+
+@pytest.fixture(scope="session")
+def small_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return make_sequential_dataset(tmp_path_factory.mktemp("seqdata"))
+
+
+@pytest.fixture(scope="session")
+def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The built-in corpus at its ``tiny`` preset (sequential root with a humanml3d/ copy)."""
+    from seqmotion.synth.corpus import synthesize
+
+    root = tmp_path_factory.mktemp("corpus") / "tiny"
+    synthesize(root, preset="tiny", seed=0, progress=False)
+    return root
+
+
+@pytest.fixture(scope="session")
+def trained_autoencoder(small_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A model folder with a tiny autoencoder trained on ``small_data`` (copy it before use)."""
+    run = tmp_path_factory.mktemp("ae") / "run"
+    train_autoencoder(small_data, run, TINY, train_preset("autoencoder", "tiny"))
+    return run
+
+
+def fresh_folder(trained: Path, target: Path) -> Path:
+    """A copy of a folder holding only the autoencoder stage (no resume state)."""
+    shutil.copytree(trained, target)
+    shutil.rmtree(target / "state")
+    return target
+
+
+def tiny_generator_config(**changes) -> GeneratorTrainConfig:
+    return dataclasses.replace(train_preset("generator", "tiny"), **changes)
+
+
+def read_csv_rows(path: Path) -> list[dict[str, str]]:
+    import csv
+
+    with open(path, newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+# Datasets ------------------------------------------------------------------------------------
+
+
+def test_crop_pair_removes_the_gap_away_from_the_boundary() -> None:
+    a, b = crop_pair(23, 18)
+    assert (a.start, a.stop) == (3, 23)  # A loses its first 3 frames and keeps its last
+    assert (b.start, b.stop) == (0, 16)  # B keeps its first frame and loses its last 2
+    long_a, long_b = crop_pair(203, 250, max_frames=196)
+    assert (long_a.start, long_a.stop) == (7, 203)
+    assert (long_b.start, long_b.stop) == (0, 196)
+
+
+def test_pair_dataset_crops_normalises_and_sorts_by_longer_segment(small_data: Path) -> None:
+    data = load_split(small_data, "train")
+    normalizer = training_normalizer(small_data)
+    before = [m.copy() for m in data.motions]
+    dataset = SegmentPairDataset(data, normalizer)
+    assert len(dataset) == len(data.adjacent_pairs())
+    assert list(dataset.snippets) == sorted(dataset.snippets)
+    a_index, b_index = data.adjacent_pairs()[0]
+    for item in range(len(dataset)):
+        first, second = dataset[item]
+        assert first.motion.shape[0] % 4 == 0 and second.motion.shape[0] % 4 == 0
+        assert max(first.motion.shape[0], second.motion.shape[0]) // 4 == dataset.snippets[item]
+    raw_a, raw_b = data.motions[a_index], data.motions[b_index]
+    expected_last_a = normalizer.normalize(raw_a[-1])
+    expected_first_b = normalizer.normalize(raw_b[0])
+    matches = [i for i in range(len(dataset))
+               if np.allclose(dataset[i][0].motion[-1].numpy(), expected_last_a, atol=1e-5)
+               and np.allclose(dataset[i][1].motion[0].numpy(), expected_first_b, atol=1e-5)]
+    assert len(matches) == 1  # the boundary frames survive the crop, normalised
+    first, second = dataset[matches[0]]
+    assert first.motion.shape[0] == raw_a.shape[0] - raw_a.shape[0] % 4
+    assert second.motion.shape[0] == raw_b.shape[0] - raw_b.shape[0] % 4
+    for original, now in zip(before, data.motions, strict=True):
+        np.testing.assert_array_equal(original, now)  # the loaded arrays are untouched
+
+
+def test_normaliser_divides_root_and_contact_std_once(small_data: Path) -> None:
+    mean, std = load_mean_std(small_data)
+    normalizer = training_normalizer(small_data)
+    np.testing.assert_allclose(normalizer.mean, mean)
+    np.testing.assert_allclose(normalizer.std[0:4], std[0:4] / 5, rtol=1e-6)
+    np.testing.assert_allclose(normalizer.std[259:263], std[259:263] / 5, rtol=1e-6)
+    np.testing.assert_allclose(normalizer.std[4:259], std[4:259], rtol=1e-6)
+
+
+def test_window_dataset_enumerates_every_offset() -> None:
+    rng = np.random.default_rng(1)
+    motions = [rng.normal(size=(n, 263)).astype(np.float32) for n in (10, 5, 8, 12)]
+    normalizer = training_normalizer_from(np.zeros(263), np.full(263, 2.0))
+    dataset = MotionWindowDataset(MotionStore.build(motions, normalizer), window=8)
+    assert len(dataset) == 3 + 0 + 1 + 5
+    np.testing.assert_allclose(dataset[0].numpy(), motions[0][0:8] / 2)
+    np.testing.assert_allclose(dataset[2].numpy(), motions[0][2:10] / 2)
+    np.testing.assert_allclose(dataset[3].numpy(), motions[2] / 2)
+    np.testing.assert_allclose(dataset[8].numpy(), motions[3][4:12] / 2)
+
+
+def training_normalizer_from(mean: np.ndarray, std: np.ndarray):
+    from seqmotion.representation import Normalizer
+
+    return Normalizer(mean, std)
+
+
+def test_curriculum_subsets_grow_with_the_snippet_limit(small_data: Path) -> None:
+    dataset = SegmentPairDataset(load_split(small_data, "train"), training_normalizer(small_data))
+    sizes = [len(dataset.subset_up_to(limit)) for limit in curriculum_stages(TINY, step=4)]
+    assert sizes == sorted(sizes)
+    assert sizes[0] < sizes[-1] == len(dataset)
+    limit = 10
+    subset = dataset.subset_up_to(limit)
+    assert all(max(dataset[i][0].motion.shape[0], dataset[i][1].motion.shape[0]) <= 4 * limit for i in subset.indices)
+    excluded = range(len(subset), len(dataset))
+    assert all(max(dataset[i][0].motion.shape[0], dataset[i][1].motion.shape[0]) > 4 * limit for i in excluded)
+
+
+def test_humanml3d_layout_gives_single_segments_and_lengths(corpus: Path) -> None:
+    folder = corpus / "humanml3d"
+    assert detect_data_format(folder) == "humanml3d"
+    assert detect_data_format(corpus) == "sequential"
+    data = load_split(folder, "train")
+    assert all(len(sequence) == 1 for sequence in data.sequences)
+    single = SingleSegmentDataset(data, training_normalizer(folder))
+    assert len(single) == sum(len(c) for c in data.captions)
+    batch = collate_single_as_pairs([single[i] for i in range(5)])
+    assert len(batch.first.texts) == len(batch.second.texts) == 3  # the odd fifth item fills both halves
+    assert batch.first.texts[2] == batch.second.texts[2] == single[4].text.text
+    lengths = TextLengthDataset(data)
+    counts = {n for _, n in lengths.items}
+    assert min(counts) >= 1 and max(counts) <= 49
+    with pytest.raises(Exception, match="sequential dataset"):
+        SegmentPairDataset(data, training_normalizer(folder))
+
+
+def test_collate_pairs_pads_each_half_to_its_longest(small_data: Path) -> None:
+    dataset = SegmentPairDataset(load_split(small_data, "train"), training_normalizer(small_data))
+    items = [dataset[0], dataset[len(dataset) - 1]]
+    batch = collate_pairs(items)
+    assert batch.first.motion.shape[1] == max(a.motion.shape[0] for a, _ in items)
+    short = int(batch.first.lengths.argmin())
+    assert torch.all(batch.first.motion[short, int(batch.first.lengths[short]):] == 0)
+    assert batch.first.tagged_texts[0].count("/") >= 2
+
+
+# Configs and the curriculum rule ------------------------------------------------------------
+
+
+def test_train_configs_round_trip_and_reject_bad_values() -> None:
+    for stage in ("autoencoder", "generator", "length"):
+        for preset in ("paper", "small", "tiny"):
+            config = train_preset(stage, preset)
+            assert StageTrainConfig.from_dict(json.loads(json.dumps(config.to_dict()))) == config
+    paper_ae = train_preset("autoencoder", "paper")
+    assert (paper_ae.window, paper_ae.batch_size, paper_ae.lr, paper_ae.epochs, paper_ae.grad_clip) == (
+        24, 128, 1e-4, 270, None)
+    paper_gen = train_preset("generator", "paper")
+    assert (paper_gen.lr, paper_gen.batch_size, paper_gen.grad_clip, paper_gen.decoder_lr_scale) == (2e-4, 32, 0.5, 0.1)
+    assert (paper_gen.curriculum_step, paper_gen.max_sub_epochs, paper_gen.sub_epoch_steps) == (1, None, None)
+    with pytest.raises(Exception, match="window"):
+        AutoencoderTrainConfig(window=10)
+    with pytest.raises(Exception, match="batch_size"):
+        GeneratorTrainConfig(batch_size="32")  # type: ignore[arg-type]
+
+
+def test_curriculum_stages_follow_the_model_config() -> None:
+    paper = ModelConfig.preset("paper")
+    assert curriculum_stages(paper) == tuple(range(10, 50))
+    assert curriculum_stages(paper, step=4) == (10, 14, 18, 22, 26, 30, 34, 38, 42, 46, 49)
+    assert curriculum_stages(dataclasses.replace(paper, curriculum=False)) == (49,)
+    assert curriculum_stages(dataclasses.replace(paper, curriculum_start_snippets=4), step=20) == (4, 24, 44, 49)
+
+
+def run_rule(curriculum: LengthCurriculum, losses: list[float]) -> list[tuple[int, int]]:
+    """(stage index, sub-epochs done in it) after each validation loss."""
+    state, trace = CurriculumState(), []
+    for loss in losses:
+        state = state.after_validation(curriculum, loss)
+        trace.append((state.stage_index, state.sub_epochs))
+        if state.finished:
+            break
+    return trace
+
+
+def test_early_stop_rule_patience_rise_and_sub_epoch_cap() -> None:
+    curriculum = LengthCurriculum(stages=(10, 11, 12), max_sub_epochs=5, patience=3, rise_tolerance=0.1)
+    # Patience: three sub-epochs after the minimum 0.90 without beating it end the stage.
+    assert run_rule(curriculum, [1.0, 0.90, 0.95, 0.92, 0.91]) == [(0, 1), (0, 2), (0, 3), (0, 4), (1, 0)]
+    # Rise: 0.62 is 0.12 above the minimum 0.50, at once.
+    assert run_rule(curriculum, [1.0, 0.50, 0.62]) == [(0, 1), (0, 2), (1, 0)]
+    # Cap: always improving, the stage still ends after max_sub_epochs.
+    assert run_rule(curriculum, [1.0, 0.9, 0.8, 0.7, 0.6]) == [(0, 1), (0, 2), (0, 3), (0, 4), (1, 0)]
+    # Each stage starts with a fresh minimum, and the last stage finishes the curriculum.
+    state = CurriculumState()
+    for loss in [0.5, 0.6, 0.6, 0.6, 5.0, 5.05, 5.09, 5.08, 0.1, 0.3]:
+        state = state.after_validation(curriculum, loss)
+    assert state.finished
+    with pytest.raises(Exception, match="finished"):
+        state.after_validation(curriculum, 0.1)
+
+
+def test_curriculum_caps_come_from_the_training_preset() -> None:
+    curriculum = LengthCurriculum.from_configs(ModelConfig.preset("paper"), train_preset("generator", "paper"))
+    assert (curriculum.max_sub_epochs, curriculum.patience, curriculum.rise_tolerance) == (50, 3, 0.1)
+    assert curriculum.stages[0] == 10 and curriculum.stages[-1] == 49 and len(curriculum.stages) == 40
+    capped = LengthCurriculum.from_configs(TINY, tiny_generator_config(max_sub_epochs=2, curriculum_step=20))
+    assert capped.max_sub_epochs == 2 and capped.stages == (10, 30, 49)
+
+
+# The stages --------------------------------------------------------------------------------
+
+
+def test_three_stages_write_the_model_folder(corpus: Path, tmp_path: Path) -> None:
+    run = tmp_path / "model"
+    ae = train_autoencoder(corpus, run, TINY, train_preset("autoencoder", "tiny"))
+    cache = fake_cache(TINY)
+    generator = train_generator(corpus, run, TINY, tiny_generator_config(epochs=3), text_features=cache)
+    length = train_length(corpus, run, TINY, train_preset("length", "tiny"), text_features=cache)
+    for name in ("model_config.json", "normalizer.safetensors", "autoencoder.safetensors", "generator.safetensors",
+                 "length.safetensors", "train_autoencoder.json", "train_generator.json", "train_length.json"):
+        assert (run / name).is_file(), name
+    assert ModelConfig.load(run / "model_config.json") == TINY
+    expected = training_normalizer(corpus)
+    saved = load_normalizer(run)
+    np.testing.assert_allclose(saved.mean, expected.mean)
+    np.testing.assert_allclose(saved.std, expected.std)
+    assert ae.steps == 20 and generator.steps > 0 and length.epochs == 2
+    model = SequentialMotionGenerator(TINY)
+    model.load_state_dict(load_weights(run / "generator.safetensors"))
+    # The encoder is the stage-1 one, frozen; the decoder was fine-tuned.
+    ae_weights = load_weights(run / "autoencoder.safetensors")
+    assert torch.equal(model.autoencoder.encoder.conv1.weight, ae_weights["encoder.conv1.weight"])
+    assert not torch.equal(model.autoencoder.decoder.out.weight, ae_weights["decoder.out.weight"])
+    record = load_json(run / "train_generator.json")
+    assert record["steps"] == generator.steps and record["train_config"]["stage"] == "generator"
+    assert record["data"]["format"] == "sequential" and record["data"]["curriculum_stages"][-1] == 49
+    assert np.isfinite(generator.metrics["val_loss"])
+
+
+def test_t2m_baseline_trains_on_the_humanml3d_layout(corpus: Path, tmp_path: Path) -> None:
+    folder = corpus / "humanml3d"
+    t2m = ModelConfig.preset("tiny", mode="t2m")
+    run = tmp_path / "t2m"
+    train_autoencoder(folder, run, t2m, train_preset("autoencoder", "tiny"))
+    result = train_generator(folder, run, t2m, tiny_generator_config(epochs=2), text_features=fake_cache(t2m))
+    assert result.steps > 0 and (run / "generator.safetensors").is_file()
+    assert load_json(run / "train_generator.json")["data"]["format"] == "humanml3d"
+    with pytest.raises(Exception, match="HumanML3D folder of single segments"):
+        train_generator(folder, tmp_path / "st2m", TINY, tiny_generator_config(), text_features=fake_cache(TINY))
+
+
+def test_autoencoder_loss_goes_down(small_data: Path, tmp_path: Path) -> None:
+    config = dataclasses.replace(train_preset("autoencoder", "tiny"), max_steps=60, epochs=3, lr=3e-3)
+    result = train_autoencoder(small_data, tmp_path / "run", TINY, config)
+    store = MotionStore.build(load_split(small_data, "train").motions, training_normalizer(small_data))
+    train_windows = MotionWindowDataset(store, config.window)
+    windows = torch.stack([train_windows[i] for i in range(len(train_windows))])
+    torch.manual_seed(config.seed)
+    untrained = MotionAutoencoder(TINY).eval()
+    with torch.no_grad():
+        before = torch.nn.functional.l1_loss(untrained(windows).reconstruction, windows).item()
+        after = torch.nn.functional.l1_loss(result.model.eval()(windows).reconstruction, windows).item()
+    assert after < 0.8 * before
+
+
+def test_generator_loss_goes_down(small_data: Path, trained_autoencoder: Path, tmp_path: Path) -> None:
+    run = fresh_folder(trained_autoencoder, tmp_path / "run")
+    (run / "model_config.json").unlink()  # the autoencoder does not depend on the curriculum switch
+    config = dataclasses.replace(TINY, curriculum=False)
+    train = tiny_generator_config(epochs=None, max_steps=20, max_sub_epochs=50, sub_epoch_steps=None, lr=3e-3)
+    cache = fake_cache(config)
+    result = train_generator(small_data, run, config, train, text_features=cache)
+    assert result.steps >= 5
+    pairs = SegmentPairDataset(load_split(small_data, "train"), training_normalizer(small_data))
+    batch = collate_pairs([pairs[i] for i in range(len(pairs))])
+    torch.manual_seed(train.seed)  # the trainer's initial weights
+    untrained = SequentialMotionGenerator(config, cache)
+    untrained.autoencoder.load_state_dict(load_weights(run / "autoencoder.safetensors"))
+
+    def loss(model: SequentialMotionGenerator) -> float:
+        model.eval()
+        torch.manual_seed(5)
+        with torch.no_grad():
+            return model.forward_pair(batch.first, batch.second, teacher_forcing=True).loss.item()
+
+    assert loss(result.model) < 0.8 * loss(untrained)
+
+
+def test_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Path, trained_autoencoder: Path,
+                                                         tmp_path: Path) -> None:
+    config = tiny_generator_config(epochs=None, max_steps=9, checkpoint_every=100)
+    whole = fresh_folder(trained_autoencoder, tmp_path / "whole")
+    train_generator(small_data, whole, TINY, config, text_features=fake_cache(TINY))
+    killed = fresh_folder(trained_autoencoder, tmp_path / "killed")
+    # Stop after 3 steps (in the middle of a sub-epoch), then run again with a fresh process state.
+    first = train_generator(small_data, killed, TINY, dataclasses.replace(config, max_steps=3),
+                            text_features=fake_cache(TINY))
+    assert first.stop_reason == "max_steps" and first.steps == 3
+    torch.manual_seed(1234)  # whatever the new process's RNG holds, the saved state wins
+    resumed = train_generator(small_data, killed, TINY, config, text_features=fake_cache(TINY))
+    assert resumed.steps == 9
+    a = load_weights(whole / "generator.safetensors")
+    b = load_weights(killed / "generator.safetensors")
+    assert a.keys() == b.keys()
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+    # Validation saw the same models; the train_* means of the cut sub-epoch cover only its resumed part.
+    def validation(folder: Path) -> list[dict[str, str]]:
+        rows = read_csv_rows(folder / "logs" / "generator_val.csv")
+        return [{k: v for k, v in row.items() if not k.startswith("train_loss")} for row in rows]
+
+    assert validation(whole) == validation(killed)
+
+
+def test_autoencoder_resume_mid_epoch_equals_uninterrupted(small_data: Path, tmp_path: Path) -> None:
+    config = dataclasses.replace(train_preset("autoencoder", "tiny"), max_steps=12, checkpoint_every=100)
+    train_autoencoder(small_data, tmp_path / "whole", TINY, config)
+    train_autoencoder(small_data, tmp_path / "killed", TINY, dataclasses.replace(config, max_steps=5))
+    train_autoencoder(small_data, tmp_path / "killed", TINY, config)
+    a = load_weights(tmp_path / "whole" / "autoencoder.safetensors")
+    b = load_weights(tmp_path / "killed" / "autoencoder.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    # --no-resume starts over: the same 5-step run from scratch differs from the 12-step one.
+    short = train_autoencoder(small_data, tmp_path / "killed", TINY, dataclasses.replace(config, max_steps=5),
+                              resume=False)
+    assert short.steps == 5
+    assert not torch.equal(load_weights(short.weights)["decoder.out.weight"], a["decoder.out.weight"])
+
+
+def test_curriculum_advances_and_can_be_switched_off(small_data: Path, trained_autoencoder: Path,
+                                                     tmp_path: Path) -> None:
+    pairs = SegmentPairDataset(load_split(small_data, "train"), training_normalizer(small_data))
+    run = fresh_folder(trained_autoencoder, tmp_path / "on")
+    config = tiny_generator_config(epochs=None, max_sub_epochs=1, curriculum_step=8)
+    result = train_generator(small_data, run, TINY, config, text_features=fake_cache(TINY))
+    assert result.stop_reason == "curriculum"
+    rows = read_csv_rows(run / "logs" / "generator_val.csv")
+    limits = [int(r["max_snippets"]) for r in rows]
+    items = [int(r["train_items"]) for r in rows]
+    assert limits == sorted(limits) and limits[-1] == 49 and len(set(limits)) >= 3
+    assert items == [pairs.count_up_to(limit) for limit in limits]
+    assert items[0] < items[-1] == len(pairs)
+
+    no_curriculum = dataclasses.replace(TINY, curriculum=False)
+    off = fresh_folder(trained_autoencoder, tmp_path / "off")
+    (off / "model_config.json").unlink()
+    train_generator(small_data, off, no_curriculum, tiny_generator_config(epochs=2),
+                    text_features=fake_cache(no_curriculum))
+    rows = read_csv_rows(off / "logs" / "generator_val.csv")
+    assert [int(r["max_snippets"]) for r in rows] == [49, 49]
+    assert all(int(r["train_items"]) == len(pairs) for r in rows)
+
+
+class CountingSentenceEncoder(FakeSentenceEncoder):
+    def __init__(self, dim: int) -> None:
+        super().__init__(dim)
+        self.calls = 0
+
+    def encode_sentences(self, texts: list[str]) -> torch.Tensor:
+        self.calls += 1
+        return super().encode_sentences(texts)
+
+
+class CountingTokenEncoder(FakeTokenEncoder):
+    def __init__(self, dim: int) -> None:
+        super().__init__(dim)
+        self.calls = 0
+
+    def encode_tokens(self, texts: list[str]) -> list[torch.Tensor]:
+        self.calls += 1
+        return super().encode_tokens(texts)
+
+
+def counting_cache(config: ModelConfig, path: Path | None = None) -> FrozenTextFeatureCache:
+    return FrozenTextFeatureCache(CountingSentenceEncoder(config.sentence_feature_dim),
+                                  CountingTokenEncoder(config.token_feature_dim + config.pos_dim), path)
+
+
+def test_text_features_are_encoded_once_per_unique_text(small_data: Path, trained_autoencoder: Path,
+                                                        tmp_path: Path) -> None:
+    run = fresh_folder(trained_autoencoder, tmp_path / "run")
+    cache_file = run / "cache" / "text_features.safetensors"
+    cache = counting_cache(TINY, cache_file)
+    result = train_generator(small_data, run, TINY, tiny_generator_config(epochs=4), text_features=cache)
+    assert result.steps >= 4
+    sentences, tokens = cache.sentence_encoder, cache.token_encoder
+    # One batched call each, before the first step; training and validation only read the cache.
+    assert sentences.calls == 1 and tokens.calls == 1
+    assert len(tokens.encoded) == len(set(tokens.encoded)) == len(_CAPTIONS)
+    texts = {t for pair in SegmentPairDataset(load_split(small_data, "train"), training_normalizer(small_data))
+             .all_texts() for t in pair}
+    assert {t.text for t in texts} <= set(tokens.encoded)
+    assert "start" in sentences.encoded and len(sentences.encoded) == len(set(sentences.encoded))
+    # A later stage (or a resumed run) finds everything in the model folder's cache file.
+    later = counting_cache(TINY, cache_file)
+    train_length(small_data, run, TINY, train_preset("length", "tiny"), text_features=later)
+    assert later.token_encoder.calls == 0 and later.sentence_encoder.calls == 0
+
+
+def test_text_requests_depend_on_the_mode() -> None:
+    from seqmotion.training.datasets import SegmentText
+
+    pairs = [(SegmentText("walk", "walk/VERB"), SegmentText("sit", "sit/VERB"))]
+    assert text_feature_requests(TINY, pairs) == (["start", "walk"], ["sit", "walk"])
+    assert text_feature_requests(ModelConfig.preset("tiny", "t2m"), pairs) == ([], ["sit", "walk"])
+    assert text_feature_requests(ModelConfig.preset("tiny", "t2m_joint"), pairs) == ([], ["walk, sit"])
+
+
+_DDP_SCRIPT = """
+import dataclasses, sys
+from pathlib import Path
+sys.path.insert(0, {tests!r})
+from model_fakes import fake_cache
+from seqmotion.model import ModelConfig
+from seqmotion.training.checkpoint import save_weights
+from seqmotion.training.config import train_preset
+from seqmotion.training.distributed import setup_runtime, teardown_runtime
+from seqmotion.training.generator_trainer import train_generator
+
+runtime = setup_runtime("cpu")
+config = ModelConfig.preset("tiny")
+train = dataclasses.replace(train_preset("generator", "tiny"), epochs=3)
+result = train_generator({data!r}, {run!r}, config, train, runtime=runtime, text_features=fake_cache(config))
+save_weights(Path({out!r}) / f"rank{{runtime.rank}}.safetensors", result.model.state_dict())
+print("world", runtime.world_size, "rank", runtime.rank, "steps", result.steps)
+teardown_runtime(runtime)
+"""
+
+
+def test_torchrun_ddp_on_two_cpu_processes_keeps_ranks_identical(small_data: Path, trained_autoencoder: Path,
+                                                                  tmp_path: Path) -> None:
+    run = fresh_folder(trained_autoencoder, tmp_path / "run")
+    out = tmp_path / "out"
+    out.mkdir()
+    script = tmp_path / "ddp_train.py"
+    script.write_text(textwrap.dedent(_DDP_SCRIPT.format(tests=str(TESTS_DIR), data=str(small_data), run=str(run),
+                                                        out=str(out))))
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    completed = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", str(script)],
+        capture_output=True, text=True, timeout=120, env=env, check=False,
+    )
+    assert completed.returncode == 0, completed.stderr[-3000:]
+    assert "world 2 rank 0" in completed.stdout and "world 2 rank 1" in completed.stdout
+    rank0, rank1 = load_weights(out / "rank0.safetensors"), load_weights(out / "rank1.safetensors")
+    for key in rank0:
+        assert torch.equal(rank0[key], rank1[key]), key
+    written = load_weights(run / "generator.safetensors")  # rank 0's file
+    assert all(torch.equal(written[k], rank0[k]) for k in rank0)
+    assert not torch.equal(written["vae.generator.init_proj.weight"],
+                           SequentialMotionGenerator(TINY).state_dict()["vae.generator.init_proj.weight"])
+
+
+# Command line ------------------------------------------------------------------------------
+
+
+def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(args)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def assert_one_line_error(code: int, err: str, fragment: str) -> None:
+    assert code == 2
+    lines = [line for line in err.splitlines() if line.startswith("seqmotion train: error:")]
+    assert len(lines) == 1 and fragment in lines[0], err
+
+
+def test_cli_trains_the_autoencoder_and_records_the_command(small_data: Path, tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "cli"
+    code, out, _ = run_cli(["train", "autoencoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
+                            "--max-steps", "4", "--seed", "3", "--device", "cpu"], capsys)
+    assert code == 0 and "autoencoder: 4 steps" in out
+    record = load_json(run / "train_autoencoder.json")
+    assert record["steps"] == 4 and record["train_config"]["seed"] == 3
+    assert record["command"].startswith("seqmotion train autoencoder --data ") and "--max-steps 4" in record["command"]
+    assert ModelConfig.load(run / "model_config.json") == TINY
+
+
+def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    base = ["train", "autoencoder", "--preset", "tiny", "--max-steps", "2"]
+    code, _, err = run_cli([*base, "--data", str(tmp_path / "missing"), "--out", str(tmp_path / "a")], capsys)
+    assert_one_line_error(code, err, "not found")
+
+    no_val = tmp_path / "no_val"
+    shutil.copytree(small_data, no_val)
+    (no_val / "val.txt").unlink()
+    code, _, err = run_cli([*base, "--data", str(no_val), "--out", str(tmp_path / "b")], capsys)
+    assert_one_line_error(code, err, "'val'")
+
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "c"), "--preset", "huge"], capsys)
+    assert_one_line_error(code, err, "huge")
+
+    run = tmp_path / "d"
+    assert run_cli([*base, "--data", str(small_data), "--out", str(run)], capsys)[0] == 0
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(run), "--no-l2g"], capsys)
+    assert_one_line_error(code, err, "use_l2g: True -> False")
+    code, _, err = run_cli(["train", "autoencoder", "--data", str(small_data), "--out", str(run), "--preset", "small"],
+                           capsys)
+    assert_one_line_error(code, err, "another config")
+
+    code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny",
+                            "--out", str(tmp_path / "e")], capsys)
+    assert_one_line_error(code, err, "train the autoencoder")
+
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "f"), "--mode", "t2m",
+                            "--trans-tokens", "3"], capsys)
+    assert_one_line_error(code, err, "--trans-tokens")
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g"), "--mode", "t2m_joint",
+                            "--lambda-trans", "0.5"], capsys)
+    assert_one_line_error(code, err, "lambda_trans")
+    if not torch.cuda.is_available():
+        code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "h"), "--device", "cuda"],
+                               capsys)
+        assert_one_line_error(code, err, "CUDA is not available")
+
+    hml_run = tmp_path / "hml"
+    assert run_cli([*base, "--data", str(corpus / "humanml3d"), "--out", str(hml_run)], capsys)[0] == 0
+    code, _, err = run_cli(["train", "generator", "--preset", "tiny", "--data", str(corpus / "humanml3d"),
+                            "--out", str(hml_run)], capsys)
+    assert_one_line_error(code, err, "--mode t2m")
