@@ -1,0 +1,140 @@
+"""``seqmotion generate``: texts (with durations) -> one continuous motion as npy, BVH and MP4.
+
+    seqmotion generate "a person walks forward#4" "he sits down on a chair#3" -o out
+    seqmotion generate --file script.txt -o out --name demo --num-samples 3 --slerp
+
+Texts are ``text#seconds`` (``#seconds`` optional: the model estimates the duration). A script
+file holds one per line; blank lines and lines starting with ``//`` are ignored. Writes, in OUT:
+``<name>.npy`` (HumanML3D features, T x 263), ``<name>_joints.npy`` (T x 22 x 3, metres),
+``<name>.bvh`` and ``<name>.mp4`` (skipped with ``--no-video``); with ``--num-samples K > 1``
+every name gets a ``_s<k>`` suffix. Everything is checked before anything is written, and the
+files appear together at the end, so a failure leaves no partial output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from seqmotion.cli.options import add_output, add_seed
+from seqmotion.errors import InputError
+from seqmotion.model import ModelConfig
+from seqmotion.pipeline import (
+    MAX_NUM_SAMPLES,
+    QUANTIZATIONS,
+    MotionSequence,
+    ScriptItem,
+    SequentialMotionPipeline,
+    load_script,
+    parse_item,
+    resolve_seed,
+)
+from seqmotion.pipeline.script import plan_segments
+from seqmotion.pretrained import DEFAULT_NAME, MODEL_CONFIG_FILE, resolve_model_dir
+
+log = logging.getLogger(__name__)
+
+DEFAULT_OUTPUT_NAME = "motion"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "generate",
+        help="generate one continuous motion from a sequence of texts",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("texts", nargs="*", metavar="TEXT[#SECONDS]", help="texts in order, e.g. 'walk forward#4'")
+    parser.add_argument("-f", "--file", type=Path, help="script file: one TEXT[#SECONDS] per line")
+    add_output(parser, help_text="output folder (created if missing)")
+    parser.add_argument("--name", default=DEFAULT_OUTPUT_NAME,
+                        help=f"base name of the files (default {DEFAULT_OUTPUT_NAME})")
+    parser.add_argument("--model", default=DEFAULT_NAME, help="model folder, or 'default' for the shipped model")
+    add_seed(parser)
+    # Plain int: the range is checked in run(), so a bad value is a one-line error like the others.
+    parser.add_argument("--num-samples", type=int, default=1, help="independent samples, generated as one batch")
+    parser.add_argument("--slerp", action="store_true", help="Slerp post-processing at segment boundaries")
+    parser.add_argument("--quantize", choices=QUANTIZATIONS, help="int8 dynamic quantisation (CPU only)")
+    parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda (default auto)")
+    parser.add_argument("--no-video", action="store_true", help="do not render the MP4")
+    parser.add_argument("--units", choices=("m", "cm"), default="m", help="BVH length unit (default metres)")
+    parser.set_defaults(func=run)
+
+
+def read_items(texts: list[str], script: Path | None) -> tuple[ScriptItem, ...]:
+    """The script from the positional texts or from ``--file`` (exactly one of them)."""
+    if texts and script is not None:
+        raise InputError("give the texts as arguments or with --file, not both")
+    if script is not None:
+        return load_script(script)
+    if not texts:
+        raise InputError("no texts given: pass 'text#seconds' arguments or --file script.txt")
+    return tuple(parse_item(entry, f"argument {i}") for i, entry in enumerate(texts, start=1))
+
+
+def check_name(name: str) -> str:
+    """A base file name without folders or a leading dot."""
+    if not name or name != Path(name).name or name.startswith(".") or os.sep in name or "/" in name:
+        raise InputError(f"--name must be a plain file name such as 'demo', got {name!r}")
+    return name
+
+
+def output_names(name: str, num_samples: int) -> list[str]:
+    """One base name per sample: ``name``, or ``name_s0``, ``name_s1``... for several samples."""
+    return [name] if num_samples == 1 else [f"{name}_s{k}" for k in range(num_samples)]
+
+
+def write_outputs(motion: MotionSequence, folder: Path, name: str, video: bool, units: str) -> list[str]:
+    """Write one sample's files into ``folder``; returns their file names."""
+    features_path, joints_path = motion.save_npy(folder / f"{name}.npy")
+    motion.save_bvh(folder / f"{name}.bvh", units=units)
+    written = [features_path.name, joints_path.name, f"{name}.bvh"]
+    if video:
+        motion.render(folder / f"{name}.mp4")
+        written.append(f"{name}.mp4")
+    return written
+
+
+def run(args: argparse.Namespace) -> int:
+    items = read_items(args.texts, args.file)
+    name = check_name(args.name)
+    if not 1 <= args.num_samples <= MAX_NUM_SAMPLES:
+        raise InputError(f"--num-samples must be in [1, {MAX_NUM_SAMPLES}], got {args.num_samples}")
+    seed = resolve_seed(args.seed)
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output folder {out} exists and is not a folder")
+    # The segment cap depends on the model's segment length: check it before the slow model load.
+    config = ModelConfig.load(resolve_model_dir(args.model) / MODEL_CONFIG_FILE)
+    plan_segments(items, config.max_snippets)
+
+    pipe = SequentialMotionPipeline.from_pretrained(args.model, device=args.device, quantize=args.quantize)
+    motions = pipe.generate([item.text for item in items], [item.seconds for item in items], seed=seed,
+                            num_samples=args.num_samples, slerp=args.slerp)
+
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".seqmotion-generate-", dir=out))
+    try:
+        files = []
+        for motion, base in zip(motions, output_names(name, len(motions)), strict=True):
+            files += write_outputs(motion, staging, base, video=not args.no_video, units=args.units)
+        for file_name in files:
+            os.replace(staging / file_name, out / file_name)
+    except BaseException:
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            shutil.rmtree(staging)
+
+    for motion, base in zip(motions, output_names(name, len(motions)), strict=True):
+        print(f"wrote {out / base}.* ({motion.num_frames} frames, {motion.seconds:.1f} s, seed {motion.seed}, "
+              f"{len(motion.spans)} texts)")
+    return 0

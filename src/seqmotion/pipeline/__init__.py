@@ -1,0 +1,52 @@
+"""Inference: sequential texts -> one continuous motion, one-shot or streamed.
+
+:class:`SequentialMotionPipeline` loads a model folder and generates :class:`MotionSequence`
+results; :class:`GenerationSession` feeds it one text at a time; :mod:`.script` reads
+``text#seconds`` scripts; :mod:`.slerp` is the optional boundary post-processing.
+"""
+
+from seqmotion.pipeline.motion_sequence import MotionSequence
+from seqmotion.pipeline.pipeline import (
+    MAX_NUM_SAMPLES,
+    QUANTIZATIONS,
+    GenerationStream,
+    SequentialMotionPipeline,
+    quantize_int8,
+    resolve_device,
+    resolve_seed,
+)
+from seqmotion.pipeline.script import (
+    DEFAULT_SECONDS,
+    MAX_SECONDS_PER_TEXT,
+    MAX_SEGMENTS,
+    MIN_SECONDS,
+    ScriptItem,
+    load_script,
+    parse_item,
+    parse_script,
+)
+from seqmotion.pipeline.session import GenerationSession
+from seqmotion.pipeline.slerp import SLERP_WINDOW, fill_gap, fill_gaps
+
+__all__ = [
+    "DEFAULT_SECONDS",
+    "MAX_NUM_SAMPLES",
+    "MAX_SECONDS_PER_TEXT",
+    "MAX_SEGMENTS",
+    "MIN_SECONDS",
+    "QUANTIZATIONS",
+    "SLERP_WINDOW",
+    "GenerationSession",
+    "GenerationStream",
+    "MotionSequence",
+    "ScriptItem",
+    "SequentialMotionPipeline",
+    "fill_gap",
+    "fill_gaps",
+    "load_script",
+    "parse_item",
+    "parse_script",
+    "quantize_int8",
+    "resolve_device",
+    "resolve_seed",
+]

@@ -1,0 +1,362 @@
+"""Texts in, one continuous motion out: the trained model behind a small inference API.
+
+    pipe = SequentialMotionPipeline.from_pretrained("default")
+    motion = pipe(["a person walks forward", "he sits down on a chair"], durations=[4, 3], seed=0)
+    motion.save_bvh("out/demo.bvh")
+
+Generation is autoregressive over the texts, as in the paper (§3, Fig. 3): segment i is
+generated from its text S_i, the previous text S_{i-1} ("start" for the first) and the
+previous segment's generated snippet codes. A text longer than one model segment (196 frames)
+is generated as several segments that continue the same text: their "previous text" is the
+text itself and their previous codes the segment just generated. Every segment's normalised
+features are de-normalised and concatenated; the joints are recovered from the whole
+concatenation, so the root trajectory continues across segments.
+
+Randomness: every segment draws its latent noise from its own generator, seeded from
+``(seed, segment index)``, and every estimated duration from ``(seed, text index)``. A result
+therefore depends only on the seed and on what came before it, which is why a streaming
+session (:mod:`seqmotion.pipeline.session`) reproduces the one-shot call exactly. Samples of a
+``num_samples`` call are generated as one batch; the batch shares these generators, so a
+result is reproduced by the same seed *and* the same ``num_samples``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import secrets
+import time
+import warnings
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+import torch
+from torch import nn
+
+from seqmotion import pretrained, skeleton
+from seqmotion.errors import CheckpointError, InputError
+from seqmotion.model import (
+    PRESET_NAMES,
+    LengthEstimator,
+    ModelConfig,
+    SequentialMotionGenerator,
+    sample_num_snippets,
+)
+from seqmotion.model.text import CLIP_DEFAULT_SOURCE, FrozenTextFeatureCache, build_text_feature_cache
+from seqmotion.pipeline.motion_sequence import MotionSequence
+from seqmotion.pipeline.script import (
+    DEFAULT_SECONDS,
+    MIN_SNIPPETS,
+    UNIT_LENGTH,
+    ScriptItem,
+    make_items,
+    plan_segments,
+    seconds_to_snippets,
+)
+from seqmotion.pipeline.slerp import fill_gap
+from seqmotion.representation import Normalizer, features_to_joints
+from seqmotion.timeline import SegmentSpan
+from seqmotion.training.checkpoint import load_weights
+
+if TYPE_CHECKING:
+    from seqmotion.pipeline.session import GenerationSession
+
+log = logging.getLogger(__name__)
+
+Quantization = Literal["int8"]
+QUANTIZATIONS: tuple[str, ...] = ("int8",)
+# One batch holds every sample of a request; beyond this the memory of long scripts explodes.
+MAX_NUM_SAMPLES = 256
+MAX_SEED = 2**63 - 1
+
+# Tags that keep the noise and the length draws on separate random streams.
+_NOISE_STREAM = 0
+_LENGTH_STREAM = 1
+
+
+def resolve_seed(seed: int | None) -> int:
+    """``seed`` checked (an int in [0, 2**63)), or a fresh random seed for None (recorded in the result)."""
+    if seed is None:
+        return secrets.randbits(63)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise InputError(f"seed must be an integer or None, got {seed!r}")
+    if not 0 <= int(seed) <= MAX_SEED:
+        raise InputError(f"seed must be in [0, {MAX_SEED}], got {seed}")
+    return int(seed)
+
+
+def derived_generator(seed: int, stream: int, index: int) -> torch.Generator:
+    """A CPU generator for draw ``index`` of random stream ``stream`` under ``seed`` (independent streams)."""
+    state = np.random.SeedSequence([seed, stream, index]).generate_state(1, dtype=np.uint64)
+    return torch.Generator().manual_seed(int(state[0]))
+
+
+def resolve_device(device: str | torch.device) -> torch.device:
+    """``"auto"`` -> CUDA when available, else CPU; anything else must name an available device."""
+    if str(device) == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        resolved = torch.device(device)
+    except (RuntimeError, TypeError) as exc:
+        raise InputError(f"unknown device {device!r}; use 'auto', 'cpu' or 'cuda'") from exc
+    if resolved.type == "cuda" and not torch.cuda.is_available():
+        raise InputError(f"device {device!r} was asked for but CUDA is not available here; use 'cpu' or 'auto'")
+    if resolved.type not in ("cpu", "cuda"):
+        raise InputError(f"device {device!r} is not supported; use 'auto', 'cpu' or 'cuda'")
+    return resolved
+
+
+def quantize_int8(model: SequentialMotionGenerator) -> None:
+    """Int8 dynamic quantisation (CPU) of the temporal VAE, the per-step networks, in place.
+
+    Its Linear and GRUCell layers then read int8 weights and quantise activations on the fly;
+    the 4-frame step loop is where generation spends its time. The rest stays float32: the
+    text encoders and the motion decoder run once per segment; the generator reads its device
+    and dtype from the fusion attention's query weight, which a quantised Linear no longer has
+    as a tensor; and ``nn.TransformerEncoderLayer``'s fast-path check reads ``linear1.weight``
+    as a tensor too, so the transition module fails outright with quantised feed-forward layers.
+    """
+    with warnings.catch_warnings():
+        # torch 2.x marks the eager quantisation API as deprecated in favour of torchao, which is
+        # not a dependency; the API still works, so keep its warnings out of the user's console.
+        warnings.filterwarnings("ignore", message=r".*torch\.ao\.quantization is deprecated.*")
+        warnings.filterwarnings("ignore", message=r".*quantize_per_tensor.*deprecated.*")
+        torch.ao.quantization.quantize_dynamic(model.vae, {nn.Linear, nn.GRUCell}, dtype=torch.qint8, inplace=True)
+
+
+def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> None:
+    tensors = load_weights(path)
+    expected = module.state_dict()
+    missing = sorted(set(expected) - set(tensors))
+    unexpected = sorted(set(tensors) - set(expected))
+    if missing or unexpected:
+        parts = []
+        if missing:
+            parts.append(f"missing {len(missing)} tensor(s) such as {missing[0]!r}")
+        if unexpected:
+            parts.append(f"{len(unexpected)} unexpected tensor(s) such as {unexpected[0]!r}")
+        raise CheckpointError(f"{path} does not match its model_config.json: {', '.join(parts)}")
+    for key, value in expected.items():
+        if tuple(tensors[key].shape) != tuple(value.shape):
+            raise CheckpointError(
+                f"{path}: {key} has shape {tuple(tensors[key].shape)} but model_config.json needs {tuple(value.shape)}"
+            )
+    module.load_state_dict(tensors)
+
+
+@dataclasses.dataclass(repr=False)
+class GenerationStream:
+    """Where a batch of motions stands after everything generated so far; :meth:`add` continues it.
+
+    The one-shot call and the streaming session both drive one of these, so they do exactly
+    the same computation. Obtain it from :meth:`SequentialMotionPipeline.stream`.
+    """
+
+    pipeline: SequentialMotionPipeline
+    batch: int
+    seed: int
+    slerp: bool
+    previous_text: str | None = None
+    previous_codes: torch.Tensor | None = None  # (B, N, C) codes of the last generated segment
+    previous_counts: torch.Tensor | None = None  # (B,) how many of them are real
+    last_frames: np.ndarray | None = None  # (B, 263) de-normalised last frame, the start of a slerp gap
+    num_texts: int = 0
+    num_segments: int = 0
+
+    def add(self, item: ScriptItem, pieces: tuple[int, ...] | None) -> list[list[np.ndarray]]:
+        """Generate ``item`` as segments of ``pieces`` snippets (None: estimated, one segment).
+
+        Returns, per sample, the de-normalised features (frames, 263) float64 of every new
+        segment, in order.
+        """
+        pipe = self.pipeline
+        if pieces is None:
+            lengths = derived_generator(self.seed, _LENGTH_STREAM, self.num_texts)
+            counts_per_segment = [pipe.estimate_snippets(item.text, self.batch, lengths)]
+        else:
+            counts_per_segment = [torch.full((self.batch,), n, dtype=torch.int64) for n in pieces]
+        new: list[list[np.ndarray]] = [[] for _ in range(self.batch)]
+        with torch.inference_mode():
+            for counts in counts_per_segment:
+                self._add_segment(item.text, counts, new)
+        self.num_texts += 1
+        return new
+
+    def _add_segment(self, text: str, counts: torch.Tensor, new: list[list[np.ndarray]]) -> None:
+        # The official slerp: every segment after the first is generated one code shorter and the
+        # 4-frame gap in front of it is interpolated from the frames on either side.
+        with_gap = self.slerp and self.num_segments > 0
+        generated_counts = counts - 1 if with_gap else counts
+        segment = self.pipeline.model.generate_segment(
+            [text] * self.batch,
+            generated_counts,
+            prev_texts=None if self.previous_text is None else [self.previous_text] * self.batch,
+            prev_codes=self.previous_codes,
+            prev_lengths=self.previous_counts,
+            generator=derived_generator(self.seed, _NOISE_STREAM, self.num_segments),
+        )
+        motion = self.pipeline.normalizer.denormalize(segment.motion.detach().to("cpu", torch.float64).numpy())
+        frames = (generated_counts * UNIT_LENGTH).tolist()
+        for b in range(self.batch):
+            features = motion[b, : frames[b]]
+            if with_gap:
+                features = np.concatenate([fill_gap(self.last_frames[b], features[0], UNIT_LENGTH), features])
+            new[b].append(features)
+        self.last_frames = np.stack([segments[-1][-1] for segments in new])
+        self.previous_text = text
+        self.previous_codes = segment.codes
+        self.previous_counts = segment.num_snippets
+        self.num_segments += 1
+
+    def __repr__(self) -> str:
+        return (f"GenerationStream(batch={self.batch}, seed={self.seed}, slerp={self.slerp}, "
+                f"{self.num_texts} text(s), {self.num_segments} segment(s))")
+
+
+class SequentialMotionPipeline:
+    """A trained sequential text-to-motion model ready for inference (see the module docstring).
+
+    Build it with :meth:`from_pretrained`, or from parts: a generator with text features
+    attached, the normaliser its features were trained with, and optionally a length estimator.
+    """
+
+    def __init__(self, model: SequentialMotionGenerator, normalizer: Normalizer,
+                 length_estimator: LengthEstimator | None = None) -> None:
+        if model.text_features is None:
+            raise InputError("the generator has no text features attached (attach_text_features)")
+        self.model = model.eval()
+        self.normalizer = normalizer
+        self.length_estimator = None if length_estimator is None else length_estimator.eval()
+        self.config: ModelConfig = model.config
+        self.device = model.autoencoder.encoder.conv1.weight.device
+        self.fps = skeleton.FPS
+
+    @classmethod
+    def from_pretrained(cls, model: str | os.PathLike[str] = pretrained.DEFAULT_NAME, device: str = "auto",
+                        quantize: Quantization | None = None, text_features: FrozenTextFeatureCache | None = None,
+                        clip_source: str | os.PathLike[str] = CLIP_DEFAULT_SOURCE,
+                        glove_dir: str | os.PathLike[str] | None = None) -> SequentialMotionPipeline:
+        """Load a model folder (``"default"``: the shipped model; see :mod:`seqmotion.pretrained`).
+
+        ``device`` is ``"auto"`` (CUDA if available), ``"cpu"`` or ``"cuda[:i]"``.
+        ``quantize="int8"`` applies int8 dynamic quantisation (CPU only). ``text_features``
+        replaces the frozen text encoders the config names (by default the bundled MiniLM,
+        loaded offline); ``clip_source`` / ``glove_dir`` locate the optional ones.
+        A missing or mismatched file raises :class:`~seqmotion.errors.CheckpointError`.
+        """
+        started = time.perf_counter()
+        if quantize is not None and quantize not in QUANTIZATIONS:
+            raise InputError(f"quantize must be one of {', '.join(QUANTIZATIONS)} or None, got {quantize!r}")
+        target = resolve_device(device)
+        if quantize is not None and target.type != "cpu":
+            raise InputError(f"{quantize} dynamic quantisation runs on the CPU only; use device='cpu'")
+        folder = pretrained.resolve_model_dir(model)
+        config = ModelConfig.load(folder / pretrained.MODEL_CONFIG_FILE)
+        normalizer = pretrained.load_normalizer(folder)
+        generator = SequentialMotionGenerator(config)
+        _load_module_weights(generator, folder / pretrained.GENERATOR_FILE)
+        estimator = None
+        if (folder / pretrained.LENGTH_FILE).is_file():
+            estimator = LengthEstimator(config)
+            _load_module_weights(estimator, folder / pretrained.LENGTH_FILE)
+        if text_features is None:
+            text_features = build_text_feature_cache(config, device=target, clip_source=clip_source,
+                                                     glove_dir=glove_dir)
+        generator.attach_text_features(text_features)
+        generator.to(target).eval()
+        if estimator is not None:
+            estimator.to(target).eval()
+        if quantize == "int8":
+            quantize_int8(generator)
+        log.info("loaded %s (%s preset sizes, mode %s) on %s%s in %.1f s", folder, _preset_name(config), config.mode,
+                 target, f" with {quantize} weights" if quantize else "", time.perf_counter() - started)
+        return cls(generator, normalizer, estimator)
+
+    # Generation ----------------------------------------------------------------------------
+
+    def __call__(self, texts: Sequence[str], durations: Sequence[float | None] | None = None, seed: int | None = 0,
+                 num_samples: int = 1, slerp: bool = False) -> MotionSequence | list[MotionSequence]:
+        """Generate one continuous motion for ``texts`` (a MotionSequence; a list of them when ``num_samples > 1``).
+
+        ``durations`` are seconds per text (None, or a None entry: the length estimator picks
+        it, or :data:`~seqmotion.pipeline.script.DEFAULT_SECONDS` without one). Durations are
+        rounded to 4-frame snippets; 1 s to 60 s per text; a text longer than 9.8 s is generated
+        as several segments. ``seed`` None draws a fresh seed (recorded in the result).
+        ``slerp=True`` applies the official Slerp post-processing at every segment boundary.
+        """
+        motions = self.generate(texts, durations, seed=seed, num_samples=num_samples, slerp=slerp)
+        return motions[0] if num_samples == 1 else motions
+
+    def generate(self, texts: Sequence[str], durations: Sequence[float | None] | None = None, seed: int | None = 0,
+                 num_samples: int = 1, slerp: bool = False) -> list[MotionSequence]:
+        """Like calling the pipeline, but always returns a list (one MotionSequence per sample)."""
+        items = make_items(texts, durations)
+        plan = plan_segments(items, self.config.max_snippets)
+        if isinstance(num_samples, bool) or not isinstance(num_samples, int) or not 1 <= num_samples <= MAX_NUM_SAMPLES:
+            raise InputError(f"num_samples must be an integer in [1, {MAX_NUM_SAMPLES}], got {num_samples!r}")
+        started = time.perf_counter()
+        stream = self.stream(num_samples, seed, slerp)
+        per_text = [stream.add(item, pieces) for item, pieces in zip(items, plan, strict=True)]
+        motions = [
+            self._assemble(items, [outputs[b] for outputs in per_text], stream.seed, b) for b in range(num_samples)
+        ]
+        log.info("generated %d sample(s), %d frames, %d segment(s) in %.2f s", num_samples,
+                 sum(m.num_frames for m in motions), stream.num_segments, time.perf_counter() - started)
+        return motions
+
+    def stream(self, batch: int = 1, seed: int | None = 0, slerp: bool = False) -> GenerationStream:
+        """A fresh :class:`GenerationStream` of ``batch`` motions (the low-level engine)."""
+        return GenerationStream(self, batch, resolve_seed(seed), bool(slerp))
+
+    def session(self, seed: int | None = 0, slerp: bool = False) -> GenerationSession:
+        """A streaming session: feed texts one at a time with ``say`` (see :mod:`seqmotion.pipeline.session`)."""
+        from seqmotion.pipeline.session import GenerationSession
+
+        return GenerationSession(self, seed=seed, slerp=slerp)
+
+    def estimate_snippets(self, text: str, batch: int, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Snippet counts (batch,) for ``text`` from the length estimator, at least 1 s each.
+
+        Without an estimator every sample gets :data:`~seqmotion.pipeline.script.DEFAULT_SECONDS`.
+        """
+        if self.length_estimator is None:
+            return torch.full((batch,), seconds_to_snippets(DEFAULT_SECONDS), dtype=torch.int64)
+        tokens, lengths = self.model.text_features.token_features([text])
+        with torch.inference_mode():
+            logits = self.length_estimator(tokens.to(self.device), lengths)
+        return sample_num_snippets(logits.expand(batch, -1), min_snippets=MIN_SNIPPETS, generator=generator).cpu()
+
+    def _assemble(self, items: Sequence[ScriptItem], segments_per_text: list[list[np.ndarray]], seed: int,
+                  sample: int) -> MotionSequence:
+        spans, chunks, start = [], [], 0
+        for item, pieces in zip(items, segments_per_text, strict=True):
+            text_start = start
+            for features in pieces:
+                chunks.append(SegmentSpan(item.text, start, start + len(features)))
+                start += len(features)
+            spans.append(SegmentSpan(item.text, text_start, start))
+        features = np.concatenate([f for pieces in segments_per_text for f in pieces]).astype(np.float32)
+        return MotionSequence(
+            features=features, joints=features_to_joints(features, method="ric"), spans=tuple(spans),
+            chunks=tuple(chunks), fps=self.fps, seed=seed, sample=sample,
+        )
+
+    def __repr__(self) -> str:
+        estimator = "with" if self.length_estimator is not None else "without"
+        return (f"SequentialMotionPipeline({_preset_name(self.config)} sizes, mode={self.config.mode}, "
+                f"device={self.device}, {estimator} length estimator)")
+
+
+def _preset_name(config: ModelConfig) -> str:
+    """The preset whose sizes ``config`` has (its switches may differ), or "custom"."""
+    for name in PRESET_NAMES:
+        preset = ModelConfig.preset(name)
+        if all(getattr(preset, field) == getattr(config, field) for field in _SIZE_FIELDS):
+            return name
+    return "custom"
+
+
+_SIZE_FIELDS = ("ae_hidden_dim", "code_dim", "text_hidden_dim", "att_dim", "hidden_dim", "latent_dim",
+                "trans_layers", "trans_heads", "trans_ff_dim", "length_hidden_dim")
