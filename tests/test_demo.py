@@ -1,0 +1,33 @@
+"""The README's main job: the demo script with the shipped default model, offline."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from seqmotion.cli import main
+from seqmotion.cli.demo import DEMO_SCRIPT
+from seqmotion.pretrained import default_model_dir, resolve_model_dir
+
+
+def test_shipped_default_model_is_complete():
+    folder = resolve_model_dir("default")
+    assert folder == default_model_dir()
+    for name in ("model_config.json", "normalizer.safetensors", "generator.safetensors", "length.safetensors"):
+        assert (folder / name).is_file(), name
+    assert sum(p.stat().st_size for p in folder.iterdir()) < 25 * 2**20
+
+
+def test_demo_writes_the_continuous_motion(tmp_path, monkeypatch):
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")  # proves nothing is fetched
+    out = tmp_path / "out"
+    assert main(["demo", "--out", str(out)]) == 0
+    features = np.load(out / "demo.npy")
+    joints = np.load(out / "demo_joints.npy")
+    expected_frames = sum(round(float(item.split("#")[1]) * 20 / 4) * 4 for item in DEMO_SCRIPT)
+    assert features.shape == (expected_frames, 263)
+    assert joints.shape == (expected_frames, 22, 3)
+    assert np.isfinite(features).all()
+    # One continuous motion: no joint jumps more than 15 cm between consecutive frames.
+    assert np.linalg.norm(np.diff(joints, axis=0), axis=-1).max() < 0.15
+    assert (out / "demo.bvh").read_text().startswith("HIERARCHY")
+    assert (out / "demo.mp4").stat().st_size > 10_000
