@@ -41,6 +41,7 @@ from seqmotion.training.loop import (
     prepare_model_folder,
     reset_stage_files,
     single_process_runtime,
+    train_epochs,
     write_stage_record,
 )
 
@@ -93,19 +94,8 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     if resume:
         loop.resume()
     write_stage_record(run, train_config, data_info, runtime, None, command)
-    metrics: dict[str, float] = {}
     try:
-        while train_config.epochs is None or loop.state.epoch < train_config.epochs:
-            epoch = loop.train_epoch(train_set, collate_windows, validation=(val_set, collate_windows),
-                                     description=f"autoencoder epoch {loop.state.epoch + 1}")
-            if epoch.completed or epoch.steps:  # each epoch end, and where max_steps cut one short
-                metrics = {**{f"train_{k}": v for k, v in epoch.metrics.items()},
-                           **loop.evaluate(val_set, collate_windows)}
-                loop.log_validation(metrics)
-            if not epoch.completed:
-                break
-            loop.finish_epoch()
-        loop.checkpoint()
+        metrics = train_epochs(loop, train_set, val_set, collate_windows, train_config.epochs, "autoencoder")
     finally:
         loop.close()
     result = StageResult(stage="autoencoder", steps=loop.state.step, epochs=loop.state.epoch,

@@ -41,6 +41,7 @@ from seqmotion.training.loop import (
     prepare_text_features,
     reset_stage_files,
     single_process_runtime,
+    train_epochs,
     write_stage_record,
 )
 
@@ -105,19 +106,8 @@ def train_length(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[s
     if resume:
         loop.resume()
     write_stage_record(run, train_config, data_info, runtime, None, command)
-    metrics: dict[str, float] = {}
     try:
-        while train_config.epochs is None or loop.state.epoch < train_config.epochs:
-            epoch = loop.train_epoch(train_set, collate_text_lengths, validation=(val_set, collate_text_lengths),
-                                     description=f"length epoch {loop.state.epoch + 1}")
-            if epoch.completed or epoch.steps:  # each epoch end, and where max_steps cut one short
-                metrics = {**{f"train_{k}": v for k, v in epoch.metrics.items()},
-                           **loop.evaluate(val_set, collate_text_lengths)}
-                loop.log_validation(metrics)
-            if not epoch.completed:
-                break
-            loop.finish_epoch()
-        loop.checkpoint()
+        metrics = train_epochs(loop, train_set, val_set, collate_text_lengths, train_config.epochs, "length")
     finally:
         loop.close()
     result = StageResult(stage="length", steps=loop.state.step, epochs=loop.state.epoch, wall_time_s=loop.elapsed_s,

@@ -376,6 +376,27 @@ class TrainingLoop:
 # Model folder --------------------------------------------------------------------------------
 
 
+def train_epochs(loop: TrainingLoop, train_set: Dataset, val_set: Dataset, collate: Callable[[list], Any],
+                 epochs: int | None, description: str) -> dict[str, float]:
+    """Epoch-based stages (autoencoder, length): train, validate at each epoch end, checkpoint.
+
+    Stops after ``epochs`` (None: until ``max_steps``) or when ``max_steps`` cuts an epoch short;
+    returns the last validation metrics (train metrics prefixed ``train_``).
+    """
+    metrics: dict[str, float] = {}
+    while epochs is None or loop.state.epoch < epochs:
+        epoch = loop.train_epoch(train_set, collate, validation=(val_set, collate),
+                                 description=f"{description} epoch {loop.state.epoch + 1}")
+        if epoch.completed or epoch.steps:  # each epoch end, and where max_steps cut one short
+            metrics = {**{f"train_{k}": v for k, v in epoch.metrics.items()}, **loop.evaluate(val_set, collate)}
+            loop.log_validation(metrics)
+        if not epoch.completed:
+            break
+        loop.finish_epoch()
+    loop.checkpoint()
+    return metrics
+
+
 def resolve_device(requested: str) -> torch.device:
     """``auto`` -> CUDA when available, else CPU; an explicit ``cuda`` without a GPU is an InputError."""
     device = choose_device(requested)
