@@ -385,7 +385,8 @@ def test_arm_ik_puts_the_wrist_on_the_target() -> None:
 
 
 def test_features_of_a_sequence_are_finite() -> None:
-    representation = pytest.importorskip("seqmotion.representation")
+    from seqmotion import representation
+
     motion = animate(*chained_labels()[:6])
     features = representation.joints_to_features(motion.joints)
     assert features.shape == (len(motion.joints) - 1, 263)
