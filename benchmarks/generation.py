@@ -15,9 +15,9 @@ What is measured, per preset and precision, each in a fresh process (so peak mem
   text never seen before, so the frozen MiniLM encoding is included;
 * **peak memory**: the process's peak RSS (``resource``) on CPU, measured in batch order, so
   a row's figure is the peak up to that batch; ``torch.cuda.max_memory_allocated`` on CUDA;
-* **int8 vs fp32**: the mean relative feature difference and the transition jump (the official
-  Transition metric: mean |x[L-1] - x[L]| over the normalised dims at each boundary) of the same
-  script and seed in both precisions.
+* **int8 vs fp32**: the transition jump (the official Transition metric: mean |x[L-1] - x[L]|
+  over the normalised dims at each boundary) and the mean relative feature difference, over 16
+  samples of the same 4-text script (4 s each) and seed in both precisions.
 
 Weights: the shipped default model when it has the preset's sizes (``small``); otherwise
 randomly initialised weights, which run exactly as fast as trained ones (the int8 comparison
@@ -51,6 +51,7 @@ TEXTS = (
 )
 SEGMENT_SECONDS = 9.8  # one full model segment, 196 frames
 LATENCY_SECONDS = 4.0
+QUALITY_SAMPLES = 16  # one sample's transition jumps are noisy; the int8 comparison averages these
 
 
 def build_pipeline(preset: str, precision: str, device: torch.device) -> tuple[SequentialMotionPipeline, str]:
@@ -143,11 +144,12 @@ def measure(preset: str, precision: str, device_name: str, batches: Sequence[int
             "batch": batch, "model_fps": batch * frames / model_time, "pipeline_fps": batch * frames / pipe_time,
             "ms_per_segment": 1000 * model_time / segments, "peak_mb": peak_memory_mb(device),
         })
-    reference = pipe(list(TEXTS), [SEGMENT_SECONDS] * len(TEXTS), seed=0)
+    samples = pipe.generate(list(TEXTS), [LATENCY_SECONDS] * len(TEXTS), seed=0, num_samples=QUALITY_SAMPLES)
     return {
         "preset": preset, "precision": precision, "weights": weights, "device": str(device),
         "threads": torch.get_num_threads(), "latency_ms": 1000 * float(np.median(latencies)), "rows": rows,
-        "features": reference.features, "transition": transition_jumps(pipe, reference.features, reference.transitions),
+        "features": np.stack([m.features for m in samples]),
+        "transition": float(np.mean([transition_jumps(pipe, m.features, m.transitions) for m in samples])),
     }
 
 

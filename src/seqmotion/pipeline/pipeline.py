@@ -56,7 +56,7 @@ from seqmotion.pipeline.script import (
     seconds_to_snippets,
 )
 from seqmotion.pipeline.slerp import fill_gap
-from seqmotion.representation import Normalizer, features_to_joints
+from seqmotion.representation import Normalizer, features_to_joints_torch
 from seqmotion.timeline import SegmentSpan
 from seqmotion.training.checkpoint import load_weights
 
@@ -168,8 +168,7 @@ class GenerationStream:
     def add(self, item: ScriptItem, pieces: tuple[int, ...] | None) -> list[list[np.ndarray]]:
         """Generate ``item`` as segments of ``pieces`` snippets (None: estimated, one segment).
 
-        Returns, per sample, the de-normalised features (frames, 263) float64 of every new
-        segment, in order.
+        Returns, per sample, the de-normalised features (frames, 263) of every new segment, in order.
         """
         pipe = self.pipeline
         if pieces is None:
@@ -197,7 +196,8 @@ class GenerationStream:
             prev_lengths=self.previous_counts,
             generator=derived_generator(self.seed, _NOISE_STREAM, self.num_segments),
         )
-        motion = self.pipeline.normalizer.denormalize(segment.motion.detach().to("cpu", torch.float64).numpy())
+        # De-normalised where the model ran (batched, multi-threaded): numpy per sample costs more at large batch.
+        motion = self.pipeline.normalizer.denormalize_torch(segment.motion.detach()).to("cpu", torch.float32).numpy()
         frames = (generated_counts * UNIT_LENGTH).tolist()
         for b in range(self.batch):
             features = motion[b, : frames[b]]
@@ -299,9 +299,12 @@ class SequentialMotionPipeline:
         started = time.perf_counter()
         stream = self.stream(num_samples, seed, slerp)
         per_text = [stream.add(item, pieces) for item, pieces in zip(items, plan, strict=True)]
-        motions = [
-            self._assemble(items, [outputs[b] for outputs in per_text], stream.seed, b) for b in range(num_samples)
-        ]
+        per_sample = [[outputs[b] for outputs in per_text] for b in range(num_samples)]
+        features = [np.concatenate([f for pieces in segments for f in pieces]).astype(np.float32)
+                    for segments in per_sample]
+        joints = recover_joints(features)
+        motions = [self._assemble(items, segments, f, j, stream.seed, b)
+                   for b, (segments, f, j) in enumerate(zip(per_sample, features, joints, strict=True))]
         log.info("generated %d sample(s), %d frames, %d segment(s) in %.2f s", num_samples,
                  sum(m.num_frames for m in motions), stream.num_segments, time.perf_counter() - started)
         return motions
@@ -328,25 +331,46 @@ class SequentialMotionPipeline:
             logits = self.length_estimator(tokens.to(self.device), lengths)
         return sample_num_snippets(logits.expand(batch, -1), min_snippets=MIN_SNIPPETS, generator=generator).cpu()
 
-    def _assemble(self, items: Sequence[ScriptItem], segments_per_text: list[list[np.ndarray]], seed: int,
-                  sample: int) -> MotionSequence:
+    def _assemble(self, items: Sequence[ScriptItem], segments_per_text: list[list[np.ndarray]], features: np.ndarray,
+                  joints: np.ndarray, seed: int, sample: int) -> MotionSequence:
         spans, chunks, start = [], [], 0
         for item, pieces in zip(items, segments_per_text, strict=True):
             text_start = start
-            for features in pieces:
-                chunks.append(SegmentSpan(item.text, start, start + len(features)))
-                start += len(features)
+            for piece in pieces:
+                chunks.append(SegmentSpan(item.text, start, start + len(piece)))
+                start += len(piece)
             spans.append(SegmentSpan(item.text, text_start, start))
-        features = np.concatenate([f for pieces in segments_per_text for f in pieces]).astype(np.float32)
-        return MotionSequence(
-            features=features, joints=features_to_joints(features, method="ric"), spans=tuple(spans),
-            chunks=tuple(chunks), fps=self.fps, seed=seed, sample=sample,
-        )
+        return MotionSequence(features=features, joints=joints, spans=tuple(spans), chunks=tuple(chunks),
+                              fps=self.fps, seed=seed, sample=sample)
 
     def __repr__(self) -> str:
         estimator = "with" if self.length_estimator is not None else "without"
         return (f"SequentialMotionPipeline({_preset_name(self.config)} sizes, mode={self.config.mode}, "
                 f"device={self.device}, {estimator} length estimator)")
+
+
+def recover_joints(features: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Joints (T_b, 22, 3) float32 of each whole motion (T_b, 263), recovered with ``ric`` in batches.
+
+    ``features_to_joints_torch`` in float64 is the numpy recovery's maths, batched (one numpy call
+    per sample costs more than the generation itself for small models at large batch). Motions
+    are zero-padded to the longest, which changes nothing before each one's end because the root
+    integration only looks back; groups keep the padded block near ``_RECOVERY_BLOCK`` values.
+    """
+    longest = max(len(f) for f in features)
+    group = max(1, _RECOVERY_BLOCK // (longest * features[0].shape[-1]))
+    joints: list[np.ndarray] = []
+    for first in range(0, len(features), group):
+        members = features[first:first + group]
+        padded = np.zeros((len(members), longest, members[0].shape[-1]))
+        for b, f in enumerate(members):
+            padded[b, : len(f)] = f
+        recovered = features_to_joints_torch(torch.from_numpy(padded), method="ric").numpy().astype(np.float32)
+        joints += [recovered[b, : len(f)] for b, f in enumerate(members)]
+    return joints
+
+
+_RECOVERY_BLOCK = 2**25  # float64 values (256 MB) per batched joint recovery
 
 
 def _preset_name(config: ModelConfig) -> str:

@@ -16,6 +16,7 @@ float rounding).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from typing import TYPE_CHECKING
 
@@ -32,6 +33,7 @@ if TYPE_CHECKING:
     from seqmotion.pipeline.pipeline import GenerationStream, SequentialMotionPipeline
 
 
+@dataclasses.dataclass(frozen=True)
 class RootState:
     """The root's heading and ground position at the last frame, to place the next frames' joints.
 
@@ -39,10 +41,9 @@ class RootState:
     its own (starting at the origin, facing +Z) and then turned and moved onto this state.
     """
 
-    def __init__(self, last_features: np.ndarray, half_yaw: float, position: np.ndarray) -> None:
-        self.last_features = last_features  # (263,) the last frame, whose velocities lead into the next
-        self.half_yaw = half_yaw  # the feature's half-angle convention: heading = [cos a, 0, sin a, 0]
-        self.position = position  # (3,) root position at the last frame
+    last_features: np.ndarray  # (263,) the last frame, whose velocities lead into the next one
+    half_yaw: float  # heading at the last frame, in the features' half-angle convention [cos a, 0, sin a, 0]
+    position: np.ndarray  # (3,) root position at the last frame
 
     @classmethod
     def after(cls, features: np.ndarray, joints: np.ndarray) -> RootState:
