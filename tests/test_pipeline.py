@@ -268,14 +268,46 @@ def test_session_reproduces_the_one_shot_call(pipe, slerp) -> None:
     whole = pipe(list(TEXTS), durations, seed=5, slerp=slerp)
     session = pipe.session(seed=5, slerp=slerp)
     pieces = [session.say(text, seconds) for text, seconds in zip(TEXTS, durations, strict=True)]
-    assert [p.start_frame for p in pieces] == [s.start for s in whole.spans]
-    assert [p.num_frames for p in pieces] == [s.length for s in whole.spans]
-    np.testing.assert_array_equal(np.concatenate([p.features for p in pieces]), whole.features)
-    np.testing.assert_allclose(np.concatenate([p.joints for p in pieces]), whole.joints, atol=1e-5)
+    # Joint decoding holds the last snippet (4 frames) back until the next text; slerp decodes
+    # every segment on its own and returns each text's frames whole.
+    held = 0 if slerp else 4
+    assert [p.start_frame for p in pieces] == [max(s.start - held, 0) for s in whole.spans]
+    pending = session.pending()
+    assert (pending is None) == slerp
+    parts = [*pieces, *([] if pending is None else [pending])]
+    np.testing.assert_array_equal(np.concatenate([p.features for p in parts]), whole.features)
+    np.testing.assert_allclose(np.concatenate([p.joints for p in parts]), whole.joints, atol=1e-5)
+    if not slerp:  # a returned piece starts with the previous text's held-back frames
+        assert [s.text for s in pieces[1].spans] == [TEXTS[0], TEXTS[1]] and pieces[1].spans[0].length == 4
     streamed = session.motion
     assert streamed.spans == whole.spans and streamed.chunks == whole.chunks
     np.testing.assert_array_equal(streamed.features, whole.features)
-    assert session.texts == TEXTS and session.num_frames == whole.num_frames
+    assert session.texts == TEXTS and session.num_frames == whole.num_frames - held
+
+
+def test_joint_decoding_decodes_all_codes_as_one_sequence(pipe, monkeypatch) -> None:
+    codes = []
+    generate = pipe.model.generate_segment
+
+    def recording(*args, **kwargs):
+        segment = generate(*args, **kwargs)
+        codes.append(segment.codes[:, : int(segment.num_snippets[0])])
+        return segment
+
+    monkeypatch.setattr(pipe.model, "generate_segment", recording)
+    joint = pipe(list(TEXTS), [3, 4, 2], seed=4)
+    with torch.inference_mode():
+        whole = pipe.model.autoencoder.decode(torch.cat(codes, dim=1))
+    expected = pipe.normalizer.denormalize(whole[0].numpy())
+    np.testing.assert_allclose(joint.features, expected, atol=1e-5)
+    # Segment by segment (the official decoding) differs only in the 4 frames either side of a boundary.
+    codes.clear()
+    separate = pipe(list(TEXTS), [3, 4, 2], seed=4, joint_decoding=False)
+    differs = np.abs(separate.features - joint.features).max(axis=1) > 1e-6
+    near_boundary = np.zeros(len(differs), dtype=bool)
+    for span in joint.spans[1:]:
+        near_boundary[span.start - 4 : span.start + 4] = True
+    assert differs.any() and not differs[~near_boundary].any()
 
 
 def test_each_said_segment_starts_where_the_previous_ended(pipe) -> None:
@@ -308,7 +340,8 @@ def test_session_reset_bad_input_and_empty_motion(pipe) -> None:
         session.say(TEXTS[1], 100)
     second = session.say(TEXTS[1], 2)  # the failed calls changed nothing
     reference = pipe(list(TEXTS[:2]), [2, 2], seed=2)
-    np.testing.assert_array_equal(np.concatenate([first.features, second.features]), reference.features)
+    said = [first.features, second.features, session.pending().features]
+    np.testing.assert_array_equal(np.concatenate(said), reference.features)
     session.reset()
     assert session.num_frames == 0
     np.testing.assert_array_equal(session.say(TEXTS[0], 2).features, first.features)
@@ -379,7 +412,7 @@ def test_fill_gaps_changes_only_the_gap_frames() -> None:
 
 
 def test_pipeline_slerp_fills_only_boundary_frames(pipe) -> None:
-    plain = pipe(list(TEXTS), [3, 2, 2], seed=4)
+    plain = pipe(list(TEXTS), [3, 2, 2], seed=4, joint_decoding=False)  # slerp decodes segment by segment
     smooth = pipe(list(TEXTS), [3, 2, 2], seed=4, slerp=True)
     assert smooth.spans == plain.spans
     np.testing.assert_array_equal(smooth.features[:60], plain.features[:60])  # the first segment is untouched

@@ -23,6 +23,7 @@ result is reproduced by the same seed *and* the same ``num_samples``.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import logging
 import os
 import secrets
@@ -146,29 +147,58 @@ def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> Non
     module.load_state_dict(tensors)
 
 
+# Joint decoding: the decoder's two stride-2 transposed convolutions make the last 4 frames (one
+# snippet) of a segment depend on the code after it, and a segment's frames depend on at most the
+# 2 codes before them. So the next segment is decoded after the previous one's last 2 codes, and
+# the previous segment's last 4 frames are replaced by that decode (exactly what decoding all
+# codes as one sequence gives).
+SEAM_CONTEXT_CODES = 2
+PROVISIONAL_FRAMES = UNIT_LENGTH
+
+
 @dataclasses.dataclass(repr=False)
 class GenerationStream:
     """Where a batch of motions stands after everything generated so far; :meth:`add` continues it.
 
     The one-shot call and the streaming session both drive one of these, so they do exactly
     the same computation. Obtain it from :meth:`SequentialMotionPipeline.stream`.
+
+    ``segments[b]`` holds sample b's de-normalised segments (frames, 263) in order. With
+    ``joint_decoding`` (the default, and not with ``slerp``), the snippet codes are decoded as
+    one sequence across text boundaries: the last :data:`PROVISIONAL_FRAMES` frames of the latest
+    segment are replaced when the next segment is added, the rest never changes. Without it,
+    every segment is decoded on its own, as the official code does; the decoder then sees zero
+    padding on both sides of every boundary, which shows as a jump there.
     """
 
     pipeline: SequentialMotionPipeline
     batch: int
     seed: int
     slerp: bool
+    joint_decoding: bool = True
     previous_text: str | None = None
     previous_codes: torch.Tensor | None = None  # (B, N, C) codes of the last generated segment
     previous_counts: torch.Tensor | None = None  # (B,) how many of them are real
-    last_frames: np.ndarray | None = None  # (B, 263) de-normalised last frame, the start of a slerp gap
+    segments: list[list[np.ndarray]] = dataclasses.field(default_factory=list)
     num_texts: int = 0
     num_segments: int = 0
 
-    def add(self, item: ScriptItem, pieces: tuple[int, ...] | None) -> list[list[np.ndarray]]:
+    def __post_init__(self) -> None:
+        self.segments = [[] for _ in range(self.batch)]
+
+    @property
+    def provisional_frames(self) -> int:
+        """How many frames at the end of the motion the next :meth:`add` may still change."""
+        return PROVISIONAL_FRAMES if self._decodes_jointly and self.num_segments > 0 else 0
+
+    @property
+    def _decodes_jointly(self) -> bool:
+        return self.joint_decoding and not self.slerp
+
+    def add(self, item: ScriptItem, pieces: tuple[int, ...] | None) -> int:
         """Generate ``item`` as segments of ``pieces`` snippets (None: estimated, one segment).
 
-        Returns, per sample, the de-normalised features (frames, 263) of every new segment, in order.
+        Appends the new segments to :attr:`segments` and returns how many there are.
         """
         pipe = self.pipeline
         if pieces is None:
@@ -176,19 +206,20 @@ class GenerationStream:
             counts_per_segment = [pipe.estimate_snippets(item.text, self.batch, lengths)]
         else:
             counts_per_segment = [torch.full((self.batch,), n, dtype=torch.int64) for n in pieces]
-        new: list[list[np.ndarray]] = [[] for _ in range(self.batch)]
         with torch.inference_mode():
             for counts in counts_per_segment:
-                self._add_segment(item.text, counts, new)
+                self._add_segment(item.text, counts)
         self.num_texts += 1
-        return new
+        return len(counts_per_segment)
 
-    def _add_segment(self, text: str, counts: torch.Tensor, new: list[list[np.ndarray]]) -> None:
+    def _add_segment(self, text: str, counts: torch.Tensor) -> None:
         # The official slerp: every segment after the first is generated one code shorter and the
         # 4-frame gap in front of it is interpolated from the frames on either side.
-        with_gap = self.slerp and self.num_segments > 0
+        first = self.num_segments == 0
+        with_gap = self.slerp and not first
         generated_counts = counts - 1 if with_gap else counts
-        segment = self.pipeline.model.generate_segment(
+        model = self.pipeline.model
+        segment = model.generate_segment(
             [text] * self.batch,
             generated_counts,
             prev_texts=None if self.previous_text is None else [self.previous_text] * self.batch,
@@ -196,23 +227,38 @@ class GenerationStream:
             prev_lengths=self.previous_counts,
             generator=derived_generator(self.seed, _NOISE_STREAM, self.num_segments),
         )
+        motion, context_frames = segment.motion, 0
+        if self._decodes_jointly and not first:
+            context = self._seam_context()
+            context_frames = context.shape[1] * UNIT_LENGTH
+            motion = model.autoencoder.decode(torch.cat([context, segment.codes], dim=1),
+                                              generated_counts.to(context.device) + context.shape[1])
         # De-normalised where the model ran (batched, multi-threaded): numpy per sample costs more at large batch.
-        motion = self.pipeline.normalizer.denormalize_torch(segment.motion.detach()).to("cpu", torch.float32).numpy()
+        motion = self.pipeline.normalizer.denormalize_torch(motion.detach()).to("cpu", torch.float32).numpy()
         frames = (generated_counts * UNIT_LENGTH).tolist()
-        for b in range(self.batch):
-            features = motion[b, : frames[b]]
+        for b, segments in enumerate(self.segments):
+            features = motion[b, context_frames : context_frames + frames[b]]
+            if context_frames:
+                revised = motion[b, context_frames - PROVISIONAL_FRAMES : context_frames]
+                segments[-1] = np.concatenate([segments[-1][:-PROVISIONAL_FRAMES], revised])
             if with_gap:
-                features = np.concatenate([fill_gap(self.last_frames[b], features[0], UNIT_LENGTH), features])
-            new[b].append(features)
-        self.last_frames = np.stack([segments[-1][-1] for segments in new])
+                features = np.concatenate([fill_gap(segments[-1][-1], features[0], UNIT_LENGTH), features])
+            segments.append(features)
         self.previous_text = text
         self.previous_codes = segment.codes
         self.previous_counts = segment.num_snippets
         self.num_segments += 1
 
+    def _seam_context(self) -> torch.Tensor:
+        """The previous segment's last codes (B, k, C), k = SEAM_CONTEXT_CODES (fewer if it is shorter)."""
+        counts = self.previous_counts.to(self.previous_codes.device)
+        k = min(SEAM_CONTEXT_CODES, int(counts.min()))
+        index = counts[:, None] - k + torch.arange(k, device=counts.device)
+        return self.previous_codes.gather(1, index[..., None].expand(-1, -1, self.previous_codes.shape[-1]))
+
     def __repr__(self) -> str:
         return (f"GenerationStream(batch={self.batch}, seed={self.seed}, slerp={self.slerp}, "
-                f"{self.num_texts} text(s), {self.num_segments} segment(s))")
+                f"joint_decoding={self.joint_decoding}, {self.num_texts} text(s), {self.num_segments} segment(s))")
 
 
 class SequentialMotionPipeline:
@@ -277,7 +323,8 @@ class SequentialMotionPipeline:
     # Generation ----------------------------------------------------------------------------
 
     def __call__(self, texts: Sequence[str], durations: Sequence[float | None] | None = None, seed: int | None = 0,
-                 num_samples: int = 1, slerp: bool = False) -> MotionSequence | list[MotionSequence]:
+                 num_samples: int = 1, slerp: bool = False,
+                 joint_decoding: bool = True) -> MotionSequence | list[MotionSequence]:
         """Generate one continuous motion for ``texts`` (a MotionSequence; a list of them when ``num_samples > 1``).
 
         ``durations`` are seconds per text (None, or a None entry: the length estimator picks
@@ -285,23 +332,26 @@ class SequentialMotionPipeline:
         rounded to 4-frame snippets; 1 s to 60 s per text; a text longer than 9.8 s is generated
         as several segments. ``seed`` None draws a fresh seed (recorded in the result).
         ``slerp=True`` applies the official Slerp post-processing at every segment boundary.
+        ``joint_decoding=False`` decodes every segment on its own as the official code does,
+        instead of decoding the snippet codes as one sequence (see :class:`GenerationStream`).
         """
-        motions = self.generate(texts, durations, seed=seed, num_samples=num_samples, slerp=slerp)
+        motions = self.generate(texts, durations, seed=seed, num_samples=num_samples, slerp=slerp,
+                                joint_decoding=joint_decoding)
         return motions[0] if num_samples == 1 else motions
 
     def generate(self, texts: Sequence[str], durations: Sequence[float | None] | None = None, seed: int | None = 0,
-                 num_samples: int = 1, slerp: bool = False) -> list[MotionSequence]:
+                 num_samples: int = 1, slerp: bool = False, joint_decoding: bool = True) -> list[MotionSequence]:
         """Like calling the pipeline, but always returns a list (one MotionSequence per sample)."""
         items = make_items(texts, durations)
         plan = plan_segments(items, self.config.max_snippets)
         if isinstance(num_samples, bool) or not isinstance(num_samples, int) or not 1 <= num_samples <= MAX_NUM_SAMPLES:
             raise InputError(f"num_samples must be an integer in [1, {MAX_NUM_SAMPLES}], got {num_samples!r}")
         started = time.perf_counter()
-        stream = self.stream(num_samples, seed, slerp)
-        per_text = [stream.add(item, pieces) for item, pieces in zip(items, plan, strict=True)]
-        per_sample = [[outputs[b] for outputs in per_text] for b in range(num_samples)]
-        features = [np.concatenate([f for pieces in segments for f in pieces]).astype(np.float32)
-                    for segments in per_sample]
+        stream = self.stream(num_samples, seed, slerp, joint_decoding)
+        segments_per_text = [stream.add(item, pieces) for item, pieces in zip(items, plan, strict=True)]
+        bounds = np.cumsum([0, *segments_per_text])
+        per_sample = [[segments[a:b] for a, b in itertools.pairwise(bounds)] for segments in stream.segments]
+        features = [np.concatenate(segments).astype(np.float32) for segments in stream.segments]
         joints = recover_joints(features)
         motions = [self._assemble(items, segments, f, j, stream.seed, b)
                    for b, (segments, f, j) in enumerate(zip(per_sample, features, joints, strict=True))]
@@ -309,15 +359,16 @@ class SequentialMotionPipeline:
                  sum(m.num_frames for m in motions), stream.num_segments, time.perf_counter() - started)
         return motions
 
-    def stream(self, batch: int = 1, seed: int | None = 0, slerp: bool = False) -> GenerationStream:
+    def stream(self, batch: int = 1, seed: int | None = 0, slerp: bool = False,
+               joint_decoding: bool = True) -> GenerationStream:
         """A fresh :class:`GenerationStream` of ``batch`` motions (the low-level engine)."""
-        return GenerationStream(self, batch, resolve_seed(seed), bool(slerp))
+        return GenerationStream(self, batch, resolve_seed(seed), bool(slerp), bool(joint_decoding))
 
-    def session(self, seed: int | None = 0, slerp: bool = False) -> GenerationSession:
+    def session(self, seed: int | None = 0, slerp: bool = False, joint_decoding: bool = True) -> GenerationSession:
         """A streaming session: feed texts one at a time with ``say`` (see :mod:`seqmotion.pipeline.session`)."""
         from seqmotion.pipeline.session import GenerationSession
 
-        return GenerationSession(self, seed=seed, slerp=slerp)
+        return GenerationSession(self, seed=seed, slerp=slerp, joint_decoding=joint_decoding)
 
     def estimate_snippets(self, text: str, batch: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """Snippet counts (batch,) for ``text`` from the length estimator, at least 1 s each.

@@ -1,9 +1,9 @@
 """Streaming generation: feed texts one at a time, get each new piece of motion as it is made.
 
     session = pipe.session(seed=0)
-    first = session.say("a person walks forward", seconds=4)   # frames [0, 80)
-    second = session.say("he sits down on a chair", seconds=3)  # frames [80, 140), continuing
-    whole = session.motion                                      # everything so far
+    first = session.say("a person walks forward", seconds=4)   # frames [0, 76)
+    second = session.say("he sits down on a chair", seconds=3)  # frames [76, 136), continuing
+    whole = session.motion                                      # all 140 frames so far
 
 This is the paper's motivating use: an application that only learns the next text once the
 previous one has played. Each :meth:`GenerationSession.say` continues from everything said
@@ -11,13 +11,13 @@ before: the model sees the previous text and the previous segment's codes, and t
 carry on from the previous root position and heading (they are not re-centred). The session
 drives the same engine as the one-shot call with the same random streams, so saying texts one
 by one gives the motion ``pipe(texts, durations, seed)`` gives (features bit for bit, joints to
-float rounding).
+float rounding). The last 4 frames said are held back until the next text, because joint
+decoding revises them (see :class:`GenerationSession`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import itertools
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -70,31 +70,43 @@ class RootState:
 class GenerationSession:
     """A streaming session over one motion (one sample); make it with ``pipe.session(seed)``.
 
+    With joint decoding (the default) the last :data:`~seqmotion.pipeline.pipeline.PROVISIONAL_FRAMES`
+    frames (0.2 s) of what has been said are held back: they depend on the next text's first
+    codes, so :meth:`say` returns them with the next text's motion (its first span then belongs
+    to the previous text). :attr:`motion` and :meth:`pending` include them as they stand.
+
     There is no limit on how much a session says in total (each text is limited to 60 s as in
     the one-shot call); memory grows with the motion kept for :attr:`motion`.
     """
 
-    def __init__(self, pipeline: SequentialMotionPipeline, seed: int | None = 0, slerp: bool = False) -> None:
+    def __init__(self, pipeline: SequentialMotionPipeline, seed: int | None = 0, slerp: bool = False,
+                 joint_decoding: bool = True) -> None:
         self.pipeline = pipeline
-        self._stream: GenerationStream = pipeline.stream(batch=1, seed=seed, slerp=slerp)
-        self.seed = self._stream.seed  # resolved: a None seed is drawn once and kept across reset()
         self.slerp = bool(slerp)
+        self.joint_decoding = bool(joint_decoding)
+        self._stream: GenerationStream = pipeline.stream(batch=1, seed=seed, slerp=slerp,
+                                                         joint_decoding=joint_decoding)
+        self.seed = self._stream.seed  # resolved: a None seed is drawn once and kept across reset()
         self._clear()
 
     def _clear(self) -> None:
         self._pieces: list[MotionSequence] = []
         self._root: RootState | None = None
+        self._spans: list[SegmentSpan] = []  # every text, in whole-motion frames
+        self._chunks: list[SegmentSpan] = []  # every model segment, in whole-motion frames
+        self._pending = np.zeros((0, 263), dtype=np.float32)  # generated, not yet returned
 
     @property
     def num_frames(self) -> int:
+        """Frames returned by :meth:`say` so far (the held-back ones not included)."""
         return sum(piece.num_frames for piece in self._pieces)
 
     @property
     def texts(self) -> tuple[str, ...]:
-        return tuple(span.text for piece in self._pieces for span in piece.spans)
+        return tuple(span.text for span in self._spans)
 
     def say(self, text: str, seconds: float | None = None) -> MotionSequence:
-        """Generate the next text's motion; returns just the new frames.
+        """Generate the next text's motion; returns the frames that are now final.
 
         The result's ``start_frame`` is where it begins in the whole motion; its joints continue
         from the previous frame's root position and heading. ``seconds`` None lets the length
@@ -102,44 +114,71 @@ class GenerationSession:
         """
         item = ScriptItem(text, seconds)
         pieces = plan_segments([item], self.pipeline.config.max_snippets)[0]
-        segments = self._stream.add(item, pieces)[0]
-        features = np.concatenate(segments).astype(np.float32)
-        if self._root is None:
-            joints = features_to_joints(features, method="ric")
-            self._root = RootState.after(features, joints)
-        else:
-            joints, self._root = self._root.continue_joints(features)
-        bounds = np.cumsum([0] + [len(s) for s in segments])
-        piece = MotionSequence(
-            features=features, joints=joints, spans=(SegmentSpan(item.text, 0, len(features)),),
-            chunks=tuple(SegmentSpan(item.text, int(a), int(b)) for a, b in itertools.pairwise(bounds)),
-            fps=self.pipeline.fps, seed=self.seed, start_frame=self.num_frames,
-        )
+        segments = self._stream.segments[0]
+        first_new = len(segments)
+        self._stream.add(item, pieces)
+        # The held-back frames of the previous segment, as the new decode revised them.
+        held = segments[first_new - 1][len(segments[first_new - 1]) - len(self._pending):] if first_new else None
+        new = [*([] if held is None else [held]), *segments[first_new:]]
+        features = np.concatenate(new).astype(np.float32)
+        start = self.num_frames + len(self._pending)
+        for segment in segments[first_new:]:
+            self._chunks.append(SegmentSpan(item.text, start, start + len(segment)))
+            start += len(segment)
+        self._spans.append(SegmentSpan(item.text, self._chunks[-len(segments) + first_new].start, start))
+        keep = len(features) - self._stream.provisional_frames
+        self._pending = features[keep:]
+        piece = self._piece(features[:keep], self.num_frames, advance=True)
         self._pieces.append(piece)
         return piece
 
+    def pending(self) -> MotionSequence | None:
+        """The held-back last frames as they stand; None without joint decoding or before the first text."""
+        if len(self._pending) == 0:
+            return None
+        return self._piece(self._pending, self.num_frames, advance=False)
+
+    def _piece(self, features: np.ndarray, start_frame: int, advance: bool) -> MotionSequence:
+        if self._root is None:
+            joints = features_to_joints(features, method="ric")
+            if advance:
+                self._root = RootState.after(features, joints)
+        else:
+            joints, root = self._root.continue_joints(features)
+            if advance:
+                self._root = root
+        end_frame = start_frame + len(features)
+        return MotionSequence(
+            features=features, joints=joints, spans=_clip(self._spans, start_frame, end_frame),
+            chunks=_clip(self._chunks, start_frame, end_frame), fps=self.pipeline.fps, seed=self.seed,
+            start_frame=start_frame,
+        )
+
     @property
     def motion(self) -> MotionSequence:
-        """Everything said so far as one MotionSequence (the pieces :meth:`say` returned, joined)."""
-        if not self._pieces:
+        """Everything said so far as one MotionSequence (returned pieces and held-back frames, joined)."""
+        if not self._spans:
             raise InputError("the session has no motion yet: call say(text, seconds) first")
-        spans, chunks = [], []
-        for piece in self._pieces:
-            spans += [SegmentSpan(s.text, s.start + piece.start_frame, s.end + piece.start_frame) for s in piece.spans]
-            chunks += [
-                SegmentSpan(s.text, s.start + piece.start_frame, s.end + piece.start_frame) for s in piece.chunks
-            ]
+        pending = self.pending()
+        pieces = [*self._pieces, *([] if pending is None else [pending])]
         return MotionSequence(
-            features=np.concatenate([p.features for p in self._pieces]),
-            joints=np.concatenate([p.joints for p in self._pieces]),
-            spans=tuple(spans), chunks=tuple(chunks), fps=self.pipeline.fps, seed=self.seed,
+            features=np.concatenate([p.features for p in pieces]),
+            joints=np.concatenate([p.joints for p in pieces]),
+            spans=tuple(self._spans), chunks=tuple(self._chunks), fps=self.pipeline.fps, seed=self.seed,
         )
 
     def reset(self) -> None:
         """Forget everything said; the next ``say`` starts a new motion with the same seed."""
-        self._stream = self.pipeline.stream(batch=1, seed=self.seed, slerp=self.slerp)
+        self._stream = self.pipeline.stream(batch=1, seed=self.seed, slerp=self.slerp,
+                                            joint_decoding=self.joint_decoding)
         self._clear()
 
     def __repr__(self) -> str:
-        return f"GenerationSession(seed={self.seed}, slerp={self.slerp}, {len(self._pieces)} text(s), " \
-               f"{self.num_frames} frames)"
+        return (f"GenerationSession(seed={self.seed}, slerp={self.slerp}, joint_decoding={self.joint_decoding}, "
+                f"{len(self._spans)} text(s), {self.num_frames} frames returned)")
+
+
+def _clip(spans: list[SegmentSpan], start: int, end: int) -> tuple[SegmentSpan, ...]:
+    """The parts of ``spans`` inside frames [start, end), relative to ``start``."""
+    return tuple(SegmentSpan(s.text, max(s.start, start) - start, min(s.end, end) - start)
+                 for s in spans if s.start < end and s.end > start)
