@@ -53,3 +53,13 @@ def synthetic_motion(seed: int, frames: int = 80) -> np.ndarray:
     root = np.stack((1.2 * t[:, 0], 0.95 + 0.03 * np.sin(6 * t[:, 0]), 0.4 * t[:, 0] ** 2), axis=-1)
     mats = quat_to_matrix(local)
     return forward_kinematics(mats[:, 0], mats, root)
+
+
+@pytest.fixture(scope="session")
+def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The built-in corpus at its ``tiny`` preset (sequential root with a humanml3d/ copy)."""
+    from seqmotion.synth.corpus import synthesize
+
+    root = tmp_path_factory.mktemp("corpus") / "tiny"
+    synthesize(root, preset="tiny", seed=0, progress=False)
+    return root

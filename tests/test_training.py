@@ -111,16 +111,6 @@ def small_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The built-in corpus at its ``tiny`` preset (sequential root with a humanml3d/ copy)."""
-    from seqmotion.synth.corpus import synthesize
-
-    root = tmp_path_factory.mktemp("corpus") / "tiny"
-    synthesize(root, preset="tiny", seed=0, progress=False)
-    return root
-
-
-@pytest.fixture(scope="session")
 def trained_autoencoder(small_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A model folder with a tiny autoencoder trained on ``small_data`` (copy it before use)."""
     run = tmp_path_factory.mktemp("ae") / "run"

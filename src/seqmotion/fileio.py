@@ -57,6 +57,13 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w", encoding: str | 
         os.fsync(handle.fileno())
 
 
+def write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` to ``path`` atomically (UTF-8), creating the parent folder."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with atomic_write(path) as handle:
+        handle.write(text)
+
+
 def save_npy(path: str | os.PathLike[str], array: np.ndarray) -> None:
     """``np.save`` through a temporary file, so the target is complete or absent."""
     with atomic_write(path, "wb") as handle:

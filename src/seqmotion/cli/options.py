@@ -30,3 +30,13 @@ def add_fps(parser: argparse.ArgumentParser) -> None:
 
 def add_workers(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=positive_int, default=1, help="worker processes (default 1)")
+
+
+def add_word_features(parser: argparse.ArgumentParser) -> None:
+    """``--word-features`` / ``--glove-dir``: the word vectors the evaluator's text encoder reads."""
+    group = parser.add_argument_group("evaluator word features")
+    group.add_argument("--word-features", choices=("minilm", "glove"), default="minilm",
+                       help="word vectors of the evaluator's text encoder: the bundled MiniLM's (default) or "
+                       "T2M's GloVe our_vab files (--glove-dir)")
+    group.add_argument("--glove-dir", type=Path, default=None, metavar="DIR",
+                       help="folder with our_vab_data.npy, our_vab_words.pkl, our_vab_idx.pkl")

@@ -1,9 +1,12 @@
-"""``seqmotion train {autoencoder,generator,length}``: train one stage of a model into a model folder.
+"""``seqmotion train {autoencoder,generator,length,evaluator}``: train one stage into a folder.
 
-The three stages share one ``--out`` folder and must be given the same ``--preset``, ``--mode``
-and ablation options (the folder's ``model_config.json`` records them and a mismatch is
-refused). Training resumes from the folder's ``state/`` unless ``--no-resume``. Under
-``torchrun --nproc_per_node N -m seqmotion.cli train ...`` it runs data-parallel.
+The three model stages share one ``--out`` folder and must be given the same ``--preset``,
+``--mode`` and ablation options (the folder's ``model_config.json`` records them and a mismatch
+is refused). Training resumes from the folder's ``state/`` unless ``--no-resume``. Under
+``torchrun --nproc_per_node N -m seqmotion.cli train ...`` the model stages run data-parallel.
+
+``evaluator`` trains the text-motion matching evaluator that ``seqmotion evaluate`` uses into
+its own folder (``--preset paper`` is T2M's official size); it takes no model options.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import dataclasses
 from pathlib import Path
 from typing import get_args
 
-from seqmotion.cli.options import add_output, add_seed, positive_int
+from seqmotion.cli.options import add_output, add_seed, add_word_features, positive_int
 from seqmotion.errors import InputError
 from seqmotion.model.config import PRESET_NAMES, Mode, ModelConfig
 from seqmotion.training.config import STAGES, StageTrainConfig, train_preset
@@ -81,7 +84,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           help="weight of the transition loss (default 0.1)")
     ablation.add_argument("--no-curriculum", action="store_true",
                           help="train the generator on all lengths from the start (no segmented training)")
+    add_word_features(parser)
     parser.set_defaults(func=run)
+
+
+def _check_evaluator_options(args: argparse.Namespace) -> None:
+    """The evaluator has no generator: refuse model options rather than silently ignore them."""
+    given = [flag for flag, on in (("--mode", args.mode != "st2m"), ("--no-l2g", args.no_l2g),
+                                   ("--no-transition", args.no_transition),
+                                   ("--trans-tokens", args.trans_tokens is not None),
+                                   ("--lambda-trans", args.lambda_trans is not None),
+                                   ("--no-curriculum", args.no_curriculum)) if on]
+    if given:
+        raise InputError(f"{', '.join(given)} only apply to the model stages, not to 'evaluator'")
+    if args.preset not in PRESET_NAMES:
+        raise InputError(f"unknown --preset {args.preset!r}; choose one of {', '.join(PRESET_NAMES)}")
 
 
 def build_model_config(args: argparse.Namespace) -> ModelConfig:
@@ -121,7 +138,13 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
 def canonical_command(args: argparse.Namespace) -> list[str]:
     """The command line that reproduces this run (recorded in ``train_<stage>.json``)."""
     command = ["seqmotion", "train", args.stage, "--data", str(args.data), "--preset", args.preset,
-               "--out", str(args.out), "--mode", args.mode, "--seed", str(args.seed)]
+               "--out", str(args.out), "--seed", str(args.seed)]
+    if args.stage == "evaluator":
+        command += ["--word-features", args.word_features]
+        if args.glove_dir is not None:
+            command += ["--glove-dir", str(args.glove_dir)]
+    else:
+        command += ["--mode", args.mode]
     for flag, value in (("--max-steps", args.max_steps), ("--epochs", args.epochs), ("--threads", args.threads),
                         ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans)):
         if value is not None:
@@ -141,7 +164,9 @@ def run(args: argparse.Namespace) -> int:
     from seqmotion.training.length_trainer import train_length
     from seqmotion.training.loop import resolve_device
 
-    model_config = build_model_config(args)
+    if args.stage == "evaluator":
+        _check_evaluator_options(args)
+    model_config = None if args.stage == "evaluator" else build_model_config(args)
     train_config = build_train_config(args)
     if not args.data.is_dir():
         raise InputError(f"--data folder not found: {args.data}")
@@ -150,6 +175,8 @@ def run(args: argparse.Namespace) -> int:
         import torch
 
         torch.set_num_threads(args.threads)
+    if model_config is None:
+        return _run_evaluator(args, train_config)
     trainers = {"autoencoder": train_autoencoder, "generator": train_generator, "length": train_length}
     runtime = setup_runtime(args.device)
     try:
@@ -163,4 +190,19 @@ def run(args: argparse.Namespace) -> int:
         tail = f", val_loss {loss:.4f}" if loss is not None else ""
         print(f"{args.stage}: {result.steps} steps, {result.epochs} epochs, {result.wall_time_s:.0f} s "
               f"(stopped by {result.stop_reason}){tail} -> {result.weights}")
+    return 0
+
+
+def _run_evaluator(args: argparse.Namespace, train_config: StageTrainConfig) -> int:
+    from seqmotion.evaluation.evaluator import EvaluatorConfig
+    from seqmotion.evaluation.word_features import build_word_features
+    from seqmotion.training.evaluator_trainer import train_evaluator
+
+    sizes = {"paper": EvaluatorConfig.official, "small": EvaluatorConfig.small, "tiny": EvaluatorConfig.tiny}
+    words = build_word_features(args.word_features, None if args.glove_dir is None else str(args.glove_dir))
+    result = train_evaluator(args.data, args.out, sizes[args.preset](), train_config, words, resume=args.resume,
+                             tensorboard=args.tensorboard, command=canonical_command(args))
+    top1 = result.metrics.get("val_top1")
+    tail = f", val in-batch top-1 {top1:.3f}" if top1 is not None else ""
+    print(f"evaluator: {result.steps} steps, {result.epochs} epochs, {result.wall_time_s:.0f} s{tail} -> {args.out}")
     return 0

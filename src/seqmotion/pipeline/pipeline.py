@@ -176,7 +176,7 @@ class GenerationStream:
     seed: int
     slerp: bool
     joint_decoding: bool = True
-    previous_text: str | None = None
+    previous_texts: list[str] | None = None  # one per sample
     previous_codes: torch.Tensor | None = None  # (B, N, C) codes of the last generated segment
     previous_counts: torch.Tensor | None = None  # (B,) how many of them are real
     segments: list[list[np.ndarray]] = dataclasses.field(default_factory=list)
@@ -206,13 +206,23 @@ class GenerationStream:
             counts_per_segment = [pipe.estimate_snippets(item.text, self.batch, lengths)]
         else:
             counts_per_segment = [torch.full((self.batch,), n, dtype=torch.int64) for n in pieces]
-        with torch.inference_mode():
-            for counts in counts_per_segment:
-                self._add_segment(item.text, counts)
+        for counts in counts_per_segment:
+            self.add_segment([item.text] * self.batch, counts)
         self.num_texts += 1
         return len(counts_per_segment)
 
-    def _add_segment(self, text: str, counts: torch.Tensor) -> None:
+    @torch.inference_mode()
+    def add_segment(self, texts: Sequence[str], counts: torch.Tensor) -> None:
+        """Generate one model segment per sample, sample b from ``texts[b]`` with ``counts[b]`` snippets.
+
+        The low-level step under :meth:`add`, for callers whose samples follow different texts
+        (the evaluation generates a batch of test pairs this way). Estimated durations and text
+        bookkeeping are :meth:`add`'s.
+        """
+        texts = list(texts)
+        if len(texts) != self.batch or tuple(counts.shape) != (self.batch,):
+            raise InputError(f"expected {self.batch} texts and snippet counts, got {len(texts)} and "
+                             f"{tuple(counts.shape)}")
         # The official slerp: every segment after the first is generated one code shorter and the
         # 4-frame gap in front of it is interpolated from the frames on either side.
         first = self.num_segments == 0
@@ -220,9 +230,9 @@ class GenerationStream:
         generated_counts = counts - 1 if with_gap else counts
         model = self.pipeline.model
         segment = model.generate_segment(
-            [text] * self.batch,
+            texts,
             generated_counts,
-            prev_texts=None if self.previous_text is None else [self.previous_text] * self.batch,
+            prev_texts=self.previous_texts,
             prev_codes=self.previous_codes,
             prev_lengths=self.previous_counts,
             generator=derived_generator(self.seed, _NOISE_STREAM, self.num_segments),
@@ -244,7 +254,7 @@ class GenerationStream:
             if with_gap:
                 features = np.concatenate([fill_gap(segments[-1][-1], features[0], UNIT_LENGTH), features])
             segments.append(features)
-        self.previous_text = text
+        self.previous_texts = texts
         self.previous_codes = segment.codes
         self.previous_counts = segment.num_snippets
         self.num_segments += 1

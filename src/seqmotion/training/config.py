@@ -21,7 +21,7 @@ from typing import Any, Literal, get_args
 from seqmotion.errors import CheckpointError, InputError
 from seqmotion.model.config import PRESET_NAMES, ModelConfig
 
-Stage = Literal["autoencoder", "generator", "length"]
+Stage = Literal["autoencoder", "generator", "length", "evaluator"]
 STAGES: tuple[Stage, ...] = get_args(Stage)
 TRAIN_CONFIG_VERSION = 1
 
@@ -154,10 +154,31 @@ class LengthTrainConfig(StageTrainConfig):
     grad_clip: float | None = 0.5
 
 
+@dataclasses.dataclass(frozen=True)
+class EvaluatorTrainConfig(StageTrainConfig):
+    """The text-motion matching evaluator (T2M's ``text_mot_match``): contrastive, margin 10, batch 32.
+
+    ``reproduce_zero_shift`` restores T2M's negative sampling, whose shift can be 0 (see
+    :mod:`seqmotion.training.evaluator_trainer`).
+    """
+
+    batch_size: int = 32
+    margin: float = 10.0
+    reproduce_zero_shift: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.batch_size < 2:
+            raise InputError(f"contrastive training needs batch_size >= 2, got {self.batch_size}")
+        if not self.margin > 0:
+            raise InputError(f"margin must be > 0, got {self.margin}")
+
+
 _CLASS_OF_STAGE: dict[str, type[StageTrainConfig]] = {
     "autoencoder": AutoencoderTrainConfig,
     "generator": GeneratorTrainConfig,
     "length": LengthTrainConfig,
+    "evaluator": EvaluatorTrainConfig,
 }
 _STAGE_OF_CLASS = {cls: stage for stage, cls in _CLASS_OF_STAGE.items()}
 
@@ -189,6 +210,7 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "autoencoder": {"lr": 1e-4, "batch_size": 128, "epochs": 270, "window": 24, "checkpoint_every": 2000},
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "checkpoint_every": 1000},
         "length": {"lr": 1e-4, "batch_size": 64, "epochs": 300, "grad_clip": 0.5, "checkpoint_every": 2000},
+        "evaluator": {"lr": 1e-4, "batch_size": 32, "epochs": 300, "checkpoint_every": 2000},
     },
     # About one hour for all three stages on 2 CPU cores and the built-in corpus, measured on
     # its 17,000 segments (steps/s in each stage's train CSV): autoencoder 5,000 steps at
@@ -203,6 +225,8 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
                       "checkpoint_every": 200},
         "length": {"lr": 1e-3, "batch_size": 64, "epochs": 20, "grad_clip": 0.5, "val_max_batches": 20,
                    "log_every": 100, "checkpoint_every": 1000},
+        "evaluator": {"lr": 3e-4, "batch_size": 32, "epochs": 8, "val_max_batches": 20, "log_every": 50,
+                      "checkpoint_every": 500},
     },
     # Seconds, for tests.
     "tiny": {
@@ -213,6 +237,8 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
                       "checkpoint_every": 4, "progress": False},
         "length": {"lr": 1e-3, "batch_size": 8, "epochs": 2, "grad_clip": 0.5, "log_every": 2,
                    "checkpoint_every": 4, "progress": False},
+        "evaluator": {"lr": 1e-3, "batch_size": 4, "epochs": 2, "log_every": 2, "checkpoint_every": 4,
+                      "progress": False},
     },
 }
 

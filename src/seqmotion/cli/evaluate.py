@@ -1,0 +1,140 @@
+"""``seqmotion evaluate``: the paper's metrics for a model (and baselines) on a dataset's test pairs.
+
+    seqmotion evaluate --checkpoint default --data CORPUS [--baseline T2M=RUN ...] [--replications 20]
+
+Prints a Markdown table with the rows "Real motions", the model and every ``--baseline`` (see
+:mod:`seqmotion.evaluation.protocol` for the protocol and the metrics), and writes it with
+``--out`` (Markdown) / ``--json``. The evaluator is a folder trained with ``seqmotion train
+evaluator`` (default: ``DATA/evaluator``), or T2M's official ``finest.tar`` with ``--glove-dir``
+and ``--evaluator-meta`` (the folder with the official ``mean.npy`` / ``std.npy``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from pathlib import Path
+
+from seqmotion.cli.options import add_seed, add_word_features, positive_int
+from seqmotion.errors import CheckpointError, InputError
+
+log = logging.getLogger(__name__)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "evaluate", help="R-precision, FID, transition fluency, ... of a model on a dataset's test pairs",
+        description="Evaluate a model (and baselines) on the adjacent test pairs of a sequential dataset with the "
+        "paper's protocol; every metric is the mean ± 95%% CI over --replications.",
+    )
+    parser.add_argument("--checkpoint", default="default", metavar="RUN",
+                        help="model folder to evaluate, or 'default' for the shipped model")
+    parser.add_argument("--data", type=Path, required=True, metavar="DIR",
+                        help="sequential dataset with a test split (the built-in corpus, BABEL-TEACH, STDM)")
+    parser.add_argument("--split", default="test", help="which split's adjacent pairs to evaluate (default test)")
+    parser.add_argument("--baseline", action="append", default=[], metavar="NAME=RUN",
+                        help="another model folder to evaluate as a row NAME (repeatable)")
+    parser.add_argument("--evaluator", type=Path, default=None, metavar="PATH",
+                        help="evaluator folder (seqmotion train evaluator) or T2M's finest.tar "
+                        "(default DATA/evaluator)")
+    parser.add_argument("--evaluator-meta", type=Path, default=None, metavar="DIR",
+                        help="with an official finest.tar: the folder holding its mean.npy and std.npy")
+    add_word_features(parser)
+    parser.add_argument("--replications", type=positive_int, default=20, help="replications per metric (default 20)")
+    parser.add_argument("--mm-repeats", type=positive_int, default=30,
+                        help="generations per text for MultiModality (default 30, the official value)")
+    parser.add_argument("--slerp", action="store_true", help="apply the official Slerp at the boundaries")
+    parser.add_argument("--joint-decoding", action="store_true",
+                        help="decode the codes across the boundary as one sequence (seqmotion's default for "
+                        "generation; the paper's protocol decodes every segment on its own)")
+    parser.add_argument("--threads", type=positive_int, default=None, metavar="N", help="CPU threads for torch")
+    add_seed(parser)
+    parser.add_argument("--out", type=Path, default=None, metavar="FILE.md", help="also write the table here")
+    parser.add_argument("--json", type=Path, default=None, metavar="FILE", help="write every estimate as JSON")
+    parser.set_defaults(func=run)
+
+
+def _parse_baselines(items: list[str]) -> list[tuple[str, str]]:
+    out = []
+    for item in items:
+        name, sep, run = item.partition("=")
+        if not sep or not name.strip() or not run.strip():
+            raise InputError(f"--baseline must be NAME=RUN, got {item!r}")
+        out.append((name.strip(), run.strip()))
+    return out
+
+
+def _load_evaluator(args: argparse.Namespace):
+    from seqmotion.data import load_mean_std
+    from seqmotion.evaluation.evaluator import load_evaluator, load_official_checkpoint
+    from seqmotion.evaluation.word_features import build_word_features
+    from seqmotion.representation import Normalizer
+
+    path = args.evaluator if args.evaluator is not None else args.data / "evaluator"
+    words = build_word_features(args.word_features, None if args.glove_dir is None else str(args.glove_dir))
+    if path.is_file():
+        if args.word_features != "glove" or args.evaluator_meta is None:
+            raise InputError("an official evaluator checkpoint needs --word-features glove --glove-dir DIR and "
+                             "--evaluator-meta DIR (its mean.npy / std.npy)")
+        mean, std = load_mean_std(args.evaluator_meta, mean_file="mean.npy", std_file="std.npy")
+        return load_official_checkpoint(path), Normalizer(mean, std), words
+    if not path.is_dir():
+        raise CheckpointError(f"no evaluator at {path}: train one with `seqmotion train evaluator --data "
+                              f"{args.data} --out {path}` or pass --evaluator")
+    evaluator, normalizer, meta = load_evaluator(path)
+    if meta["word_features"] != words.identifier:
+        raise CheckpointError(f"the evaluator in {path} was trained with word features {meta['word_features']!r}; "
+                              f"pass the matching --word-features (now {words.identifier!r})")
+    return evaluator, normalizer, words
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from seqmotion import pretrained
+    from seqmotion.evaluation.protocol import (
+        EvaluatorEmbedder,
+        ModelPairSource,
+        Protocol,
+        ProtocolConfig,
+        estimates_to_json,
+        format_table,
+        load_test_pairs,
+    )
+    from seqmotion.fileio import write_text
+    from seqmotion.model.config import ModelConfig
+    from seqmotion.pipeline import SequentialMotionPipeline
+    from seqmotion.training.datasets import training_normalizer
+
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
+    if not args.data.is_dir():
+        raise InputError(f"--data folder not found: {args.data}")
+    models = [("Ours", args.checkpoint), *_parse_baselines(args.baseline)]
+    folders = [(name, pretrained.resolve_model_dir(run)) for name, run in models]
+    for name, folder in folders:  # refuse a checkpoint of another representation before any work
+        config = ModelConfig.load(folder / pretrained.MODEL_CONFIG_FILE)
+        if config.feature_dim != 263:
+            raise CheckpointError(f"{name} ({folder}) was trained on {config.feature_dim}-d features; the "
+                                  "evaluation needs HumanML3D's 263-d representation")
+    protocol_config = ProtocolConfig(replications=args.replications, mm_repeats=args.mm_repeats,
+                                     mm_times=min(10, args.mm_repeats), seed=args.seed)
+    evaluator, normalizer, words = _load_evaluator(args)
+    pairs = load_test_pairs(str(args.data), args.split, min_pairs=protocol_config.batch_size)
+    protocol = Protocol(pairs, EvaluatorEmbedder(evaluator, normalizer, words), training_normalizer(args.data),
+                        protocol_config)
+    rows = {"Real motions": protocol.evaluate_real()}
+    for name, folder in folders:
+        pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu")
+        source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding)
+        log.info("evaluating %s (%s) on %d test pairs, %d replications", name, folder, len(pairs),
+                 protocol_config.replications)
+        rows[name] = protocol.evaluate(source.generate)
+    table = format_table(rows)
+    print(table)
+    if args.out is not None:
+        write_text(args.out, table + "\n")
+    if args.json is not None:
+        write_text(args.json, json.dumps({name: estimates_to_json(row) for name, row in rows.items()}, indent=2))
+    return 0

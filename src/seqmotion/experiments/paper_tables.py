@@ -1,0 +1,382 @@
+"""The paper's Tables 2, 4 and 5 on a sequential dataset: train what is missing, evaluate, write Markdown.
+
+    seqmotion experiments paper-tables --data CORPUS --budget cpu --work WORK --out docs/results.md
+
+Everything is kept under ``WORK`` and reused by a rerun (so a killed run continues where it
+stopped): ``evaluator/``, ``autoencoder/`` (the motion autoencoder every variant shares, as in
+the paper, where all variants differ only in the generator), ``runs/<variant>/`` (one model
+folder per generator variant) and ``results/<row>.json`` (one evaluated table row).
+
+Budgets:
+
+* ``cpu``: the ``small`` model and evaluator sizes, the autoencoder 5,000 steps, every generator
+  400 steps (a 4-stage curriculum of 100 steps each, or 400 at full length without it), the
+  evaluator 8 epochs, and 5 replications with 10 generations per text for MultiModality. About
+  two hours on 2 CPU cores. Its generators are far from converged: a fixed, equal budget for
+  every variant, good for comparing them, not for absolute numbers.
+* ``tiny``: seconds, for tests only.
+* ``full``: the paper's sizes and recipes (SPECS §0, §2.3): the autoencoder 270 epochs, every
+  generator the official curriculum to 196 frames, the evaluator 300 epochs, 20 replications
+  with the official MultiModality sampling (100 texts × 30). Meant for a GPU (days on CPU).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import shutil
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from seqmotion.errors import InputError
+from seqmotion.evaluation.metrics import Estimate
+from seqmotion.evaluation.protocol import (
+    METRICS,
+    ProtocolConfig,
+    estimates_to_json,
+    format_table,
+)
+from seqmotion.fileio import write_text
+from seqmotion.model.config import ModelConfig
+from seqmotion.training.checkpoint import load_json, save_json
+from seqmotion.training.config import (
+    AutoencoderTrainConfig,
+    EvaluatorTrainConfig,
+    GeneratorTrainConfig,
+    curriculum_stages,
+    train_preset,
+)
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """How much every part of the experiment trains and how thoroughly it is evaluated."""
+
+    name: str
+    model_preset: str
+    evaluator_preset: str
+    autoencoder_steps: int | None  # None: the preset's epochs
+    generator_steps: int | None  # None: the preset's full curriculum; else the same total for every variant
+    generator_stages: int  # curriculum stages when generator_steps is set
+    evaluator_epochs: int | None
+    protocol: ProtocolConfig
+
+
+BUDGETS: dict[str, Budget] = {
+    "cpu": Budget("cpu", "small", "small", 5000, 400, 4, 8,
+                  ProtocolConfig(replications=5, mm_texts=100, mm_repeats=10, mm_times=10)),
+    "full": Budget("full", "paper", "paper", None, None, 0, None, ProtocolConfig()),
+    # Seconds, for tests: tiny sizes and R-precision in batches of 4 (a tiny corpus has ~18 test pairs).
+    "tiny": Budget("tiny", "tiny", "tiny", 10, 8, 2, 1,
+                   ProtocolConfig(replications=2, batch_size=4, diversity_times=8, mm_texts=4, mm_repeats=3,
+                                  mm_times=2, jerk_window=8)),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """A generator to train: a baseline mode or an ablation of the paper's model."""
+
+    key: str
+    mode: str = "st2m"
+    changes: tuple[tuple[str, Any], ...] = ()
+
+    def model_config(self, preset: str) -> ModelConfig:
+        return dataclasses.replace(ModelConfig.preset(preset, self.mode), **dict(self.changes))
+
+
+VARIANTS: dict[str, Variant] = {v.key: v for v in (
+    Variant("ours"),
+    Variant("t2m", mode="t2m"),
+    Variant("t2m_joint", mode="t2m_joint"),
+    Variant("compulsion_code", mode="compulsion_code"),
+    Variant("no_transition", changes=(("use_transition_module", False),)),
+    Variant("no_l2g", changes=(("use_l2g", False),)),
+    Variant("no_transition_loss", changes=(("lambda_trans", 0.0),)),
+    Variant("no_segmented", changes=(("curriculum", False),)),
+    Variant("k1", changes=(("num_trans_tokens", 1),)),
+    Variant("k3", changes=(("num_trans_tokens", 3),)),
+    Variant("k5", changes=(("num_trans_tokens", 5),)),
+)}
+
+
+@dataclasses.dataclass(frozen=True)
+class Row:
+    """One table row: a variant generated with some inference options (or the real motions)."""
+
+    key: str
+    title: str
+    variant: str | None  # None: the real motions
+    slerp: bool = False
+    joint_decoding: bool = False  # the official per-segment decoding, for every method alike
+
+
+ROWS: dict[str, Row] = {r.key: r for r in (
+    Row("real", "Real motions", None),
+    Row("t2m", "T2M", "t2m"),
+    Row("t2m_joint", "T2M-Joint", "t2m_joint"),
+    Row("compulsion_code", "Compulsion-Code", "compulsion_code"),
+    Row("ours", "Ours", "ours"),
+    Row("ours_slerp", "Ours (Slerp)", "ours", slerp=True),
+    Row("ours_joint", "Ours (joint decoding, seqmotion's default)", "ours", joint_decoding=True),
+    Row("no_transition", "w/o Transition reasoning module", "no_transition"),
+    Row("no_l2g", "w/o L2G semantic fusion module", "no_l2g"),
+    Row("no_transition_loss", "w/o Transition loss", "no_transition_loss"),
+    Row("no_segmented", "w/o Segmented training strategy", "no_segmented"),
+    Row("k1", "1 snippet code", "k1"),
+    Row("k2", "2 snippet codes", "ours"),
+    Row("k3", "3 snippet codes", "k3"),
+    Row("k5", "5 snippet codes", "k5"),
+)}
+
+TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("Table 2", "Methods", ("real", "t2m", "t2m_joint", "compulsion_code", "ours", "ours_slerp", "ours_joint")),
+    ("Table 4", "Ablations", ("real", "no_transition", "no_l2g", "no_transition_loss", "no_segmented", "ours")),
+    ("Table 5", "Number of inferred snippet codes K", ("real", "k1", "k2", "k3", "k5")),
+)
+
+# The paper's own numbers on BABEL-TEACH (Tables 2, 4, 5): top-1, top-2, top-3, FID, MM-Dist, TF.
+# They are on another dataset and another evaluator: quoted for the direction of each effect only.
+PAPER_NUMBERS: dict[str, tuple[float | None, ...]] = {
+    "Table 2/real": (0.560, 0.750, 0.834, 0.001, 3.448, None),
+    "Table 2/t2m": (0.376, 0.543, 0.647, 6.890, 5.218, 1.108),
+    "Table 2/t2m_joint": (0.373, 0.534, 0.640, 2.727, 4.983, None),
+    "Table 2/compulsion_code": (0.432, 0.613, 0.717, 3.726, 4.612, 0.348),
+    "Table 2/ours": (0.542, 0.728, 0.818, 1.628, 3.662, 0.177),
+    "Table 2/ours_slerp": (0.519, 0.705, 0.803, 1.548, 3.797, 0.036),
+    "Table 4/real": (0.561, 0.747, 0.836, 0.002, 3.449, None),
+    "Table 4/no_transition": (0.535, 0.713, 0.805, 2.190, 3.719, 0.594),
+    "Table 4/no_l2g": (0.440, 0.621, 0.720, 4.592, 4.593, 0.151),
+    "Table 4/no_transition_loss": (0.525, 0.706, 0.801, 1.766, 3.797, 0.293),
+    "Table 4/no_segmented": (0.500, 0.684, 0.783, 2.164, 4.041, 0.328),
+    "Table 4/ours": (0.542, 0.726, 0.817, 1.588, 3.655, 0.177),
+    "Table 5/real": (0.561, 0.750, 0.834, 0.002, 3.449, None),
+    "Table 5/k1": (0.517, 0.693, 0.786, 2.027, 3.845, 0.173),
+    "Table 5/k2": (0.540, 0.725, 0.816, 1.602, 3.662, 0.177),
+    "Table 5/k3": (0.522, 0.702, 0.796, 2.050, 3.838, 0.175),
+    "Table 5/k5": (0.504, 0.687, 0.785, 1.781, 3.913, 0.213),
+}
+PAPER_COLUMNS = ("top-1", "top-2", "top-3", "FID", "MM-Dist", "Transition")
+
+
+def budget_named(name: str) -> Budget:
+    if name not in BUDGETS:
+        raise InputError(f"unknown budget {name!r}; choose one of {', '.join(BUDGETS)}")
+    return BUDGETS[name]
+
+
+# Training --------------------------------------------------------------------------------
+
+
+def _stage_done(folder: Path, stage: str) -> bool:
+    record = folder / f"train_{stage}.json"
+    return record.is_file() and "stop_reason" in load_json(record)
+
+
+def generator_train_config(budget: Budget, model_config: ModelConfig) -> GeneratorTrainConfig:
+    """The budget's generator settings: the same number of optimiser steps for every variant."""
+    preset = train_preset("generator", budget.model_preset)
+    assert isinstance(preset, GeneratorTrainConfig)
+    if budget.generator_steps is None:
+        return preset
+    sub_epoch_steps = budget.generator_steps // budget.generator_stages
+    span = model_config.max_snippets - model_config.curriculum_start_snippets
+    step = max(1, math.ceil(span / (budget.generator_stages - 1)))
+    stages = len(curriculum_stages(model_config, step)) if model_config.curriculum else 1
+    return dataclasses.replace(preset, curriculum_step=step, sub_epoch_steps=sub_epoch_steps,
+                               max_sub_epochs=math.ceil(budget.generator_steps / (sub_epoch_steps * stages)),
+                               max_steps=budget.generator_steps, epochs=None)
+
+
+class PaperTables:
+    """Runs the experiment of :mod:`seqmotion.experiments.paper_tables` in a work folder."""
+
+    def __init__(self, data: str | Path, work: str | Path, budget: Budget, word_features: str = "minilm",
+                 glove_dir: str | None = None) -> None:
+        self.data = Path(data)
+        self.work = Path(work)
+        self.budget = budget
+        self.word_features_kind = word_features
+        self.glove_dir = glove_dir
+        if not self.data.is_dir():
+            raise InputError(f"--data folder not found: {self.data}")
+
+    @property
+    def evaluator_dir(self) -> Path:
+        return self.work / "evaluator"
+
+    @property
+    def autoencoder_dir(self) -> Path:
+        return self.work / "autoencoder"
+
+    def run_dir(self, variant: str) -> Path:
+        return self.work / "runs" / variant
+
+    def train_evaluator(self) -> None:
+        from seqmotion.evaluation.evaluator import EvaluatorConfig
+        from seqmotion.evaluation.word_features import build_word_features
+        from seqmotion.training.evaluator_trainer import train_evaluator
+
+        if _stage_done(self.evaluator_dir, "evaluator"):
+            return
+        sizes = {"paper": EvaluatorConfig.official, "small": EvaluatorConfig.small, "tiny": EvaluatorConfig.tiny}
+        config = train_preset("evaluator", self.budget.evaluator_preset)
+        assert isinstance(config, EvaluatorTrainConfig)
+        if self.budget.evaluator_epochs is not None:
+            config = dataclasses.replace(config, epochs=self.budget.evaluator_epochs)
+        log.info("training the evaluator into %s", self.evaluator_dir)
+        train_evaluator(self.data, self.evaluator_dir, sizes[self.budget.evaluator_preset](), config,
+                        build_word_features(self.word_features_kind, self.glove_dir))
+
+    def train_autoencoder(self) -> None:
+        from seqmotion.training.autoencoder_trainer import train_autoencoder
+
+        if _stage_done(self.autoencoder_dir, "autoencoder"):
+            return
+        config = train_preset("autoencoder", self.budget.model_preset)
+        assert isinstance(config, AutoencoderTrainConfig)
+        if self.budget.autoencoder_steps is not None:
+            config = dataclasses.replace(config, max_steps=self.budget.autoencoder_steps, epochs=None)
+        log.info("training the shared autoencoder into %s", self.autoencoder_dir)
+        train_autoencoder(self.data, self.autoencoder_dir, ModelConfig.preset(self.budget.model_preset), config)
+
+    def train_variant(self, key: str) -> None:
+        from seqmotion import pretrained
+        from seqmotion.training.generator_trainer import train_generator
+        from seqmotion.training.loop import CACHE_DIR
+
+        run = self.run_dir(key)
+        if _stage_done(run, "generator"):
+            return
+        model_config = VARIANTS[key].model_config(self.budget.model_preset)
+        if not (run / pretrained.AUTOENCODER_FILE).is_file():
+            # The shared autoencoder, its normaliser and text cache: copied, so each folder is a
+            # complete model that from_pretrained loads on its own.
+            run.mkdir(parents=True, exist_ok=True)
+            model_config.save(run / pretrained.MODEL_CONFIG_FILE)
+            shutil.copy2(self.autoencoder_dir / pretrained.NORMALIZER_FILE, run / pretrained.NORMALIZER_FILE)
+            cache = self.autoencoder_dir / CACHE_DIR
+            if cache.is_dir():
+                shutil.copytree(cache, run / CACHE_DIR, dirs_exist_ok=True)
+            shutil.copy2(self.autoencoder_dir / pretrained.AUTOENCODER_FILE, run / pretrained.AUTOENCODER_FILE)
+        log.info("training generator variant %s into %s", key, run)
+        train_generator(self.data, run, model_config, generator_train_config(self.budget, model_config))
+
+    # Evaluation ----------------------------------------------------------------------------
+
+    def evaluate(self, row_keys: list[str]) -> dict[str, dict[str, Estimate]]:
+        """Evaluate the rows whose result file is missing; return every requested row."""
+        from seqmotion.evaluation.evaluator import load_evaluator
+        from seqmotion.evaluation.protocol import EvaluatorEmbedder, ModelPairSource, Protocol, load_test_pairs
+        from seqmotion.evaluation.word_features import build_word_features
+        from seqmotion.model.text import build_text_feature_cache
+        from seqmotion.pipeline import SequentialMotionPipeline
+        from seqmotion.training.datasets import training_normalizer
+
+        results_dir = self.work / "results"
+        missing = [k for k in row_keys if not (results_dir / f"{k}.json").is_file()]
+        if missing:
+            evaluator, normalizer, meta = load_evaluator(self.evaluator_dir)
+            words = build_word_features(self.word_features_kind, self.glove_dir)
+            if meta["word_features"] != words.identifier:
+                raise InputError(f"the evaluator in {self.evaluator_dir} was trained with word features "
+                                 f"{meta['word_features']!r}, not {words.identifier!r}")
+            pairs = load_test_pairs(str(self.data), min_pairs=self.budget.protocol.batch_size)
+            protocol = Protocol(pairs, EvaluatorEmbedder(evaluator, normalizer, words),
+                                training_normalizer(self.data), self.budget.protocol)
+            shared_text = None
+            for key in missing:
+                row = ROWS[key]
+                started = time.perf_counter()
+                if row.variant is None:
+                    result = protocol.evaluate_real()
+                else:
+                    run = self.run_dir(row.variant)
+                    if shared_text is None:
+                        # Every variant reads the same frozen text features: encode the test texts once.
+                        shared_text = build_text_feature_cache(ModelConfig.load(run / "model_config.json"))
+                        texts = sorted({t for p in pairs for t in (p.text_a, p.text_b)} | {"start"})
+                        joined = sorted({f"{p.text_a}, {p.text_b}" for p in pairs})
+                        shared_text.precompute(texts, [*texts, *joined])
+                    pipe = SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=shared_text)
+                    source = ModelPairSource(pipe, slerp=row.slerp, joint_decoding=row.joint_decoding,
+                                             batch=self.budget.protocol.generation_batch)
+                    result = protocol.evaluate(source.generate)
+                save_json(results_dir / f"{key}.json", {"row": key, "title": row.title, "budget": self.budget.name,
+                                                         "metrics": estimates_to_json(result)})
+                log.info("evaluated %s in %.0f s", key, time.perf_counter() - started)
+        return {k: _load_row(results_dir / f"{k}.json") for k in row_keys}
+
+    def run(self, out: Path) -> str:
+        """Train what is missing, evaluate every row and write the Markdown report to ``out``."""
+        started = time.perf_counter()
+        self.train_evaluator()
+        self.train_autoencoder()
+        for key in VARIANTS:
+            self.train_variant(key)
+        rows = self.evaluate(list(ROWS))
+        report = self.report(rows, time.perf_counter() - started)
+        write_text(out, report)
+        return report
+
+    def report(self, rows: Mapping[str, Mapping[str, Estimate]], seconds: float) -> str:
+        budget = self.budget
+        lines = [
+            "# Results: the paper's tables on the built-in corpus",
+            "",
+            f"Generated by `seqmotion experiments paper-tables --data {self.data} --budget {budget.name}` "
+            f"(this run: {seconds / 60:.0f} min including whatever was already trained in the work folder).",
+            f"Budget `{budget.name}`: {_budget_text(budget)}. Every cell is the mean ± 95% confidence interval "
+            f"(1.96·std/√R) over R = {budget.protocol.replications} replications, each regenerating the "
+            "test pairs with a new seed. All methods share one autoencoder, one evaluator and the official "
+            "per-segment decoding unless the row says otherwise.",
+            "",
+        ]
+        for number, title, keys in TABLES:
+            lines += [f"## {number}: {title}", "", format_table({ROWS[k].title: rows[k] for k in keys}), ""]
+            lines += [f"The paper's {number} on BABEL-TEACH (other data and evaluator; for the direction of "
+                      "each effect only):", "", _paper_table(number, keys), ""]
+        lines += [_columns_text(), ""]
+        return "\n".join(lines)
+
+
+def _load_row(path: Path) -> dict[str, Estimate]:
+    data = json.loads(path.read_text())
+    return {key: Estimate(v["mean"], v["ci95"], v["replications"]) for key, v in data["metrics"].items()}
+
+
+def _budget_text(budget: Budget) -> str:
+    if budget.generator_steps is None:
+        return f"`{budget.model_preset}` sizes and the official recipes"
+    p = budget.protocol
+    return (f"`{budget.model_preset}` model and evaluator sizes, autoencoder {budget.autoencoder_steps} steps, "
+            f"every generator {budget.generator_steps} steps, evaluator {budget.evaluator_epochs} epochs, "
+            f"MultiModality over {p.mm_texts} texts × {p.mm_repeats} generations")
+
+
+def _paper_table(number: str, keys: tuple[str, ...]) -> str:
+    lines = ["| Method | " + " | ".join(PAPER_COLUMNS) + " |", "|---|" + "---|" * len(PAPER_COLUMNS)]
+    for key in keys:
+        values = PAPER_NUMBERS.get(f"{number}/{key}")
+        if values is None:
+            continue
+        cells = ["—" if v is None else f"{v:.3f}" for v in values]
+        lines.append(f"| {ROWS[key].title} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _columns_text() -> str:
+    names = ", ".join(title for _, title in METRICS)
+    return (f"Columns: {names}. ↑ higher is better, ↓ lower is better, → closer to the real motions is better. "
+            "Transition is the paper's Transition Fluency (mean |x[b-1] - x[b]| over the 263 normalised features "
+            "at the boundary b); PJ / AUJ are the peak and area of the max-joint jerk over 30 frames centred on "
+            "the boundary (AUJ against the real motions' mean jerk); Skating is the share of foot-contact frames "
+            "(toe below 5 cm) where the foot slides faster than 0.5 m/s; Context is the share of second segments "
+            "whose correct performance depends on the first (body state, 'the other hand') that the generated "
+            "motion gets right, checked from the corpus's structured labels.")

@@ -1,0 +1,237 @@
+"""Evaluator training, the evaluation protocol, ``seqmotion evaluate`` and ``experiments paper-tables``.
+
+Everything runs on the tiny built-in corpus with tiny sizes; R-precision uses batches of 4
+where the tiny test split has fewer than 32 pairs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from seqmotion.cli import main
+from seqmotion.errors import InputError
+from seqmotion.evaluation.evaluator import load_evaluator
+from seqmotion.evaluation.protocol import (
+    EvaluatorEmbedder,
+    ModelPairSource,
+    Protocol,
+    ProtocolConfig,
+    format_table,
+    load_test_pairs,
+    real_pair_motions,
+)
+from seqmotion.evaluation.word_features import build_word_features
+from seqmotion.experiments.paper_tables import (
+    BUDGETS,
+    ROWS,
+    VARIANTS,
+    PaperTables,
+    generator_train_config,
+)
+from seqmotion.model.config import ModelConfig
+from seqmotion.pipeline import SequentialMotionPipeline
+from seqmotion.training.datasets import training_normalizer
+from seqmotion.training.evaluator_trainer import contrastive_loss, mismatch_shift
+
+TINY_PROTOCOL = ProtocolConfig(replications=2, batch_size=4, diversity_times=8, mm_texts=4, mm_repeats=3,
+                               mm_times=2, jerk_window=8)
+
+
+@pytest.fixture(scope="module")
+def words():
+    return build_word_features("minilm")
+
+
+@pytest.fixture(scope="module")
+def evaluator_dir(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("evaluator") / "ev"
+    assert main(["train", "evaluator", "--data", str(corpus), "--preset", "tiny", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def tiny_model(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    run = tmp_path_factory.mktemp("model") / "run"
+    for stage in ("autoencoder", "generator"):
+        assert main(["train", stage, "--data", str(corpus), "--preset", "tiny", "--out", str(run)]) == 0
+    return run
+
+
+# Evaluator training ---------------------------------------------------------------------
+
+
+def test_mismatch_shift_never_pairs_a_text_with_its_own_motion_unless_asked() -> None:
+    generator = torch.Generator().manual_seed(0)
+    ours = {mismatch_shift(4, generator, reproduce_zero_shift=False) for _ in range(400)}
+    official = {mismatch_shift(4, generator, reproduce_zero_shift=True) for _ in range(400)}
+    assert ours == {1, 2, 3}  # every other pair of the batch, never the matching one
+    assert official == {0, 1, 2}  # T2M's draw: shift 0 labels the matching pairs as mismatches
+    with pytest.raises(InputError):
+        mismatch_shift(1, generator, False)
+
+
+def test_contrastive_loss_values() -> None:
+    distance = torch.tensor([1.0, 3.0, 12.0])
+    assert float(contrastive_loss(distance, False, 10.0)) == pytest.approx((1 + 9 + 144) / 3)
+    assert float(contrastive_loss(distance, True, 10.0)) == pytest.approx((81 + 49 + 0) / 3)
+
+
+def test_trained_evaluator_folder_and_its_record(evaluator_dir: Path, words) -> None:
+    evaluator, normalizer, meta = load_evaluator(evaluator_dir)
+    assert evaluator.config.embedding_dim == 16  # the tiny preset
+    assert meta["word_features"] == words.identifier
+    record = json.loads((evaluator_dir / "train_evaluator.json").read_text())
+    assert record["stop_reason"] == "epochs" and record["steps"] > 0
+    assert record["data"]["train_pairs"] > 0 and normalizer.mean.shape == (263,)
+
+
+def test_evaluator_stage_refuses_model_options(corpus: Path, tmp_path: Path, capsys) -> None:
+    code = main(["train", "evaluator", "--data", str(corpus), "--preset", "tiny", "--out", str(tmp_path / "e"),
+                 "--no-l2g"])
+    assert code == 2 and "--no-l2g only apply to the model stages" in capsys.readouterr().err
+
+
+# Protocol ---------------------------------------------------------------------------------
+
+
+def test_test_pairs_are_cropped_adjacent_segments(corpus: Path) -> None:
+    pairs = load_test_pairs(str(corpus), min_pairs=4)
+    assert len(pairs) >= 4
+    for pair in pairs:
+        assert len(pair.features_a) % 4 == 0 and len(pair.features_b) % 4 == 0
+        assert pair.labels is not None and pair.text_a and pair.text_b
+    with pytest.raises(InputError, match="at least 32"):
+        load_test_pairs(str(corpus), min_pairs=32)
+    rng = np.random.default_rng(0)
+    cropped = real_pair_motions(pairs, rng)
+    exact = real_pair_motions(pairs)
+    assert all(len(c) <= len(e) for (c, _), (e, _) in zip(cropped, exact, strict=True))
+    assert any(len(c) < len(e) for (c, _), (e, _) in zip(cropped, exact, strict=True))
+
+
+def test_protocol_real_row_and_model_row(corpus: Path, evaluator_dir: Path, tiny_model: Path, words) -> None:
+    evaluator, normalizer, _ = load_evaluator(evaluator_dir)
+    pairs = load_test_pairs(str(corpus), min_pairs=4)
+    protocol = Protocol(pairs, EvaluatorEmbedder(evaluator, normalizer, words), training_normalizer(corpus),
+                        TINY_PROTOCOL)
+    real = protocol.evaluate_real()
+    # The real motions against themselves: tiny FID (only the random crop differs), the checker's own
+    # accuracy on the labels, and the real transition (continuous data) far below a generated one.
+    assert real["fid"].mean < 0.5 and real["fid"].num_replications == 2
+    assert real["context"].mean > 0.8
+    assert "multimodality" not in real
+    pipe = SequentialMotionPipeline.from_pretrained(tiny_model, device="cpu")
+    model = protocol.evaluate(ModelPairSource(pipe).generate)
+    assert set(model) == {"top1", "top2", "top3", "fid", "mm_dist", "diversity", "transition", "peak_jerk",
+                          "auj", "skating", "context", "multimodality"}
+    assert model["fid"].mean > real["fid"].mean
+    assert model["transition"].mean > real["transition"].mean
+    assert all(math.isfinite(e.mean) and e.half_width >= 0 for e in model.values())
+    assert 0 <= model["top1"].mean <= model["top2"].mean <= model["top3"].mean <= 1
+    # Replications regenerate with new seeds, so the model's estimates have a spread.
+    assert model["fid"].half_width > 0
+    table = format_table({"Real motions": real, "Ours": model})
+    assert table.splitlines()[0].startswith("| Method | R-prec. top-1")
+    assert "| Real motions |" in table and "—" in table  # the real row has no MultiModality
+
+
+def test_protocol_refuses_too_few_pairs(corpus: Path, evaluator_dir: Path, words) -> None:
+    evaluator, normalizer, _ = load_evaluator(evaluator_dir)
+    pairs = load_test_pairs(str(corpus), min_pairs=4)
+    with pytest.raises(InputError, match="fewer than one R-precision batch"):
+        Protocol(pairs, EvaluatorEmbedder(evaluator, normalizer, words), training_normalizer(corpus),
+                 ProtocolConfig(replications=1))
+
+
+def test_joint_baseline_generates_each_pair_as_one_motion(corpus: Path, tmp_path: Path, tiny_model: Path) -> None:
+    run = tmp_path / "joint"
+    shutil.copytree(tiny_model, run, ignore=shutil.ignore_patterns("generator.safetensors", "state", "logs",
+                                                                   "train_generator.json", "model_config.json"))
+    ModelConfig.preset("tiny", "t2m_joint").save(run / "model_config.json")
+    assert main(["train", "generator", "--data", str(corpus), "--preset", "tiny", "--out", str(run),
+                 "--mode", "t2m_joint"]) == 0
+    pairs = load_test_pairs(str(corpus), min_pairs=4)[:3]
+    motions = ModelPairSource(SequentialMotionPipeline.from_pretrained(run, device="cpu")).generate(pairs, seed=0)
+    for pair, (features, boundary) in zip(pairs, motions, strict=True):
+        assert len(features) == len(pair.features_a) + len(pair.features_b)
+        assert boundary == len(pair.features_a)
+
+
+# Commands ---------------------------------------------------------------------------------
+
+
+def test_evaluate_command_writes_table_and_json(corpus: Path, evaluator_dir: Path, tiny_model: Path,
+                                                tmp_path: Path, capsys) -> None:
+    out, js = tmp_path / "table.md", tmp_path / "rows.json"
+    code = main(["evaluate", "--checkpoint", str(tiny_model), "--data", str(corpus), "--split", "train",
+                 "--evaluator", str(evaluator_dir), "--baseline", f"Again={tiny_model}", "--replications", "2",
+                 "--mm-repeats", "2", "--out", str(out), "--json", str(js)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "| Real motions |" in printed and "| Ours |" in printed and "| Again |" in printed
+    assert out.read_text().strip() == printed.strip()
+    rows = json.loads(js.read_text())
+    assert set(rows) == {"Real motions", "Ours", "Again"}
+    assert rows["Ours"]["fid"]["replications"] == 2
+    # Same model, same seeds: identical rows.
+    assert rows["Ours"] == rows["Again"]
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--split", "test"], "at least 32"),
+    (["--evaluator", "/nonexistent/ev"], "no evaluator at"),
+    (["--baseline", "broken"], "NAME=RUN"),
+])
+def test_evaluate_command_bad_input(corpus: Path, evaluator_dir: Path, tiny_model: Path, extra, message,
+                                    capsys) -> None:
+    args = ["evaluate", "--checkpoint", str(tiny_model), "--data", str(corpus), "--evaluator", str(evaluator_dir),
+            "--replications", "1", "--split", "train", *extra]
+    assert main(args) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_evaluate_refuses_a_missing_split(tmp_path: Path, corpus: Path, evaluator_dir: Path, tiny_model: Path,
+                                          capsys) -> None:
+    data = tmp_path / "data"
+    shutil.copytree(corpus, data, ignore=shutil.ignore_patterns("humanml3d"))
+    (data / "test.txt").unlink()
+    assert main(["evaluate", "--checkpoint", str(tiny_model), "--data", str(data), "--evaluator",
+                 str(evaluator_dir)]) == 2
+    assert "test" in capsys.readouterr().err
+
+
+def test_generator_budget_gives_every_variant_the_same_steps() -> None:
+    budget = BUDGETS["cpu"]
+    for key in ("ours", "no_segmented", "t2m"):
+        config = generator_train_config(budget, VARIANTS[key].model_config("small"))
+        assert config.max_steps == 400
+    with_curriculum = generator_train_config(budget, VARIANTS["ours"].model_config("small"))
+    without = generator_train_config(budget, VARIANTS["no_segmented"].model_config("small"))
+    assert (with_curriculum.curriculum_step, with_curriculum.max_sub_epochs) == (13, 1)  # 10, 23, 36, 49 snippets
+    assert without.max_sub_epochs * without.sub_epoch_steps == 400
+
+
+@pytest.mark.slow
+def test_paper_tables_end_to_end_and_resume(corpus: Path, tmp_path: Path) -> None:
+    work, out = tmp_path / "work", tmp_path / "results.md"
+    experiment = PaperTables(corpus, work, BUDGETS["tiny"])
+    report = experiment.run(out)
+    assert out.read_text() == report
+    for table in ("## Table 2", "## Table 4", "## Table 5"):
+        assert table in report
+    for row in ROWS.values():
+        assert f"| {row.title} |" in report
+    assert (work / "runs" / "k5" / "generator.safetensors").is_file()
+    assert ModelConfig.load(work / "runs" / "k5" / "model_config.json").num_trans_tokens == 5
+    # A rerun trains and evaluates nothing again: the same report from the saved rows.
+    before = {p: p.stat().st_mtime_ns for p in (work / "results").iterdir()}
+    again = experiment.run(out)
+    assert again.split("\n", 4)[4] == report.split("\n", 4)[4]  # everything after the timing line
+    assert before == {p: p.stat().st_mtime_ns for p in (work / "results").iterdir()}
