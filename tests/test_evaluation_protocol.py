@@ -207,6 +207,18 @@ def test_evaluate_refuses_a_missing_split(tmp_path: Path, corpus: Path, evaluato
     assert "test" in capsys.readouterr().err
 
 
+def test_evaluate_refuses_a_model_of_another_representation(tmp_path: Path, corpus: Path, evaluator_dir: Path,
+                                                            tiny_model: Path, capsys) -> None:
+    run = tmp_path / "kit"
+    shutil.copytree(tiny_model, run)
+    config = json.loads((run / "model_config.json").read_text())
+    config["feature_dim"] = 251  # KIT-ML's representation
+    (run / "model_config.json").write_text(json.dumps(config))
+    assert main(["evaluate", "--checkpoint", str(run), "--data", str(corpus), "--evaluator", str(evaluator_dir),
+                 "--split", "train"]) == 2
+    assert "251-d features" in capsys.readouterr().err
+
+
 def test_generator_budget_gives_every_variant_the_same_steps() -> None:
     budget = BUDGETS["cpu"]
     for key in ("ours", "no_segmented", "t2m"):

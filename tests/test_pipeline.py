@@ -496,6 +496,12 @@ def test_cli_generates_from_arguments(model_dir, tmp_path, fake_encoders, capsys
     assert "Frames: 72" in (out / "motion.bvh").read_text()
     assert (out / "motion.mp4").stat().st_size > 1000
     assert "72 frames" in capsys.readouterr().out
+    # --segment-decoding is the official per-segment decoding: only the frames at the boundary differ.
+    separate = tmp_path / "separate"
+    assert main(["generate", "a person walks forward#2", "he sits down on a chair#1.5", "-o", str(separate),
+                 "--model", str(model_dir), "--seed", "3", "--segment-decoding", "--no-video"]) == 0
+    differs = np.abs(np.load(separate / "motion.npy") - features).max(axis=1) > 1e-6
+    assert differs[36:44].any() and not differs[:36].any() and not differs[44:].any()
 
 
 def test_cli_generates_samples_from_a_script(model_dir, tmp_path, fake_encoders) -> None:

@@ -59,6 +59,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     # Plain int: the range is checked in run(), so a bad value is a one-line error like the others.
     parser.add_argument("--num-samples", type=int, default=1, help="independent samples, generated as one batch")
     parser.add_argument("--slerp", action="store_true", help="Slerp post-processing at segment boundaries")
+    parser.add_argument("--segment-decoding", action="store_true",
+                        help="decode every segment on its own as the official code does (default: the snippet "
+                        "codes are decoded as one sequence across boundaries)")
     parser.add_argument("--quantize", choices=QUANTIZATIONS, help="int8 dynamic quantisation (CPU only)")
     parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda (default auto)")
     parser.add_argument("--no-video", action="store_true", help="do not render the MP4")
@@ -115,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
 
     pipe = SequentialMotionPipeline.from_pretrained(args.model, device=args.device, quantize=args.quantize)
     motions = pipe.generate([item.text for item in items], [item.seconds for item in items], seed=seed,
-                            num_samples=args.num_samples, slerp=args.slerp)
+                            num_samples=args.num_samples, slerp=args.slerp,
+                            joint_decoding=not args.segment_decoding)
 
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
