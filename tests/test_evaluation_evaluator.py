@@ -311,8 +311,8 @@ def test_save_and_load_evaluator_round_trip(tmp_path, tiny_evaluator):
 
     assert not loaded.training and loaded.config == tiny_evaluator.config
     assert metadata == {"word_features": "minilm-wordpiece-pca300:v1", "extra": {"data": "corpus-v3", "epochs": 12}}
-    np.testing.assert_allclose(loaded_normalizer.mean, normalizer.mean.astype(np.float32), rtol=0, atol=0)
-    np.testing.assert_allclose(loaded_normalizer.std, normalizer.std.astype(np.float32), rtol=0, atol=0)
+    np.testing.assert_array_equal(loaded_normalizer.mean, normalizer.mean)  # stored as float64, exactly
+    np.testing.assert_array_equal(loaded_normalizer.std, normalizer.std)
     motions, lengths = tiny_batch(tiny_evaluator.config, [8, 12], frames=12, seed=5)
     words, pos, text_lengths = text_batch(tiny_evaluator.config, [4, 6], seed=6)
     with torch.no_grad():

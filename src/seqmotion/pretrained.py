@@ -48,18 +48,21 @@ def resolve_model_dir(name_or_path: str | os.PathLike[str]) -> Path:
     return path
 
 
-def save_normalizer(model_dir: str | os.PathLike[str], normalizer: Normalizer) -> None:
-    save_weights(Path(model_dir) / NORMALIZER_FILE, {
+def save_normalizer(folder: str | os.PathLike[str], normalizer: Normalizer, file_name: str = NORMALIZER_FILE) -> None:
+    """Write ``normalizer`` as ``folder/file_name`` (float64 ``mean`` and ``std``, safetensors)."""
+    save_weights(Path(folder) / file_name, {
         "mean": torch.tensor(normalizer.mean.copy(), dtype=torch.float64),
         "std": torch.tensor(normalizer.std.copy(), dtype=torch.float64),
     })
 
 
-def load_normalizer(model_dir: str | os.PathLike[str]) -> Normalizer:
-    tensors = load_weights(Path(model_dir) / NORMALIZER_FILE)
+def load_normalizer(folder: str | os.PathLike[str], file_name: str = NORMALIZER_FILE) -> Normalizer:
+    """The normaliser :func:`save_normalizer` wrote; a bad file raises CheckpointError."""
+    path = Path(folder) / file_name
+    tensors = load_weights(path)
     if set(tensors) != {"mean", "std"}:
-        raise CheckpointError(f"{Path(model_dir) / NORMALIZER_FILE} must hold exactly 'mean' and 'std'")
+        raise CheckpointError(f"{path} must hold exactly 'mean' and 'std'")
     try:
         return Normalizer(tensors["mean"].numpy(), tensors["std"].numpy())
     except InputError as exc:  # wrong shape, zero std, NaN
-        raise CheckpointError(f"bad normaliser in {model_dir}: {exc}") from exc
+        raise CheckpointError(f"bad normaliser in {path}: {exc}") from exc

@@ -35,7 +35,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from torch import nn
 from torch.nn.utils.rnn import pack_padded_sequence
@@ -43,6 +42,7 @@ from torch.nn.utils.rnn import pack_padded_sequence
 from seqmotion.errors import CheckpointError, InputError
 from seqmotion.model.layers import xavier_init_
 from seqmotion.model.text import POS_CATEGORIES
+from seqmotion.pretrained import load_normalizer, save_normalizer
 from seqmotion.representation import Normalizer
 from seqmotion.training.checkpoint import load_json, load_weights, save_json, save_weights
 
@@ -404,10 +404,7 @@ def save_evaluator(evaluator: TextMotionEvaluator, folder: str | os.PathLike[str
     root = Path(folder)
     root.mkdir(parents=True, exist_ok=True)
     save_weights(root / EVALUATOR_WEIGHTS_FILE, evaluator.state_dict())
-    save_weights(root / EVALUATOR_NORMALIZER_FILE, {
-        "mean": torch.from_numpy(np.asarray(normalizer.mean, dtype=np.float32)),
-        "std": torch.from_numpy(np.asarray(normalizer.std, dtype=np.float32)),
-    })
+    save_normalizer(root, normalizer, EVALUATOR_NORMALIZER_FILE)
     save_json(root / EVALUATOR_CONFIG_FILE, {
         "format": _FOLDER_FORMAT,
         "config": evaluator.config.to_dict(),
@@ -437,18 +434,8 @@ def load_evaluator(folder: str | os.PathLike[str]) -> tuple[TextMotionEvaluator,
     evaluator = TextMotionEvaluator(config)
     weights = load_weights(root / EVALUATOR_WEIGHTS_FILE)
     evaluator.load_state_dict(_checked_state_dict(evaluator, weights, str(root / EVALUATOR_WEIGHTS_FILE)))
-    normalizer = _load_normalizer(root / EVALUATOR_NORMALIZER_FILE)
+    normalizer = load_normalizer(root, EVALUATOR_NORMALIZER_FILE)
     return evaluator.eval(), normalizer, {"word_features": record["word_features"], "extra": record["extra"]}
-
-
-def _load_normalizer(path: Path) -> Normalizer:
-    tensors = load_weights(path)
-    if set(tensors) != {"mean", "std"}:
-        raise CheckpointError(f"{path} must hold exactly 'mean' and 'std'")
-    try:
-        return Normalizer(tensors["mean"].numpy(), tensors["std"].numpy())
-    except InputError as exc:  # wrong shape, zero std, NaN
-        raise CheckpointError(f"bad normaliser in {path}: {exc}") from exc
 
 
 __all__ = [
