@@ -11,7 +11,7 @@ Budgets:
 
 * ``cpu``: the ``small`` model and evaluator sizes, the autoencoder 5,000 steps, every generator
   400 steps (a 4-stage curriculum of 100 steps each, or 400 at full length without it), the
-  evaluator 8 epochs, and 5 replications with 10 generations per text for MultiModality. About
+  evaluator 8 epochs, and 5 replications with MultiModality over 50 texts × 10 generations. About
   two hours on 2 CPU cores. Its generators are far from converged: a fixed, equal budget for
   every variant, good for comparing them, not for absolute numbers.
 * ``tiny``: seconds, for tests only.
@@ -70,7 +70,7 @@ class Budget:
 
 BUDGETS: dict[str, Budget] = {
     "cpu": Budget("cpu", "small", "small", 5000, 400, 4, 8,
-                  ProtocolConfig(replications=5, mm_texts=100, mm_repeats=10, mm_times=10)),
+                  ProtocolConfig(replications=5, mm_texts=50, mm_repeats=10, mm_times=10, generation_batch=256)),
     "full": Budget("full", "paper", "paper", None, None, 0, None, ProtocolConfig()),
     # Seconds, for tests: tiny sizes and R-precision in batches of 4 (a tiny corpus has ~18 test pairs).
     "tiny": Budget("tiny", "tiny", "tiny", 10, 8, 2, 1,
