@@ -42,7 +42,6 @@ from seqmotion.evaluation.metrics import (
     diversity,
     fid,
     foot_skating_ratio,
-    mean_jerk,
     multimodality,
     peak_jerk,
     r_precision,
@@ -257,10 +256,15 @@ class Protocol:
                              f"{self.config.batch_size}")
         self.has_labels = all(p.labels is not None for p in self.pairs)
         real = real_pair_motions(self.pairs)
+        # AUJ's reference level: the real motions' mean jerk over the same windows around their
+        # boundaries (FlowMDM uses one constant per dataset). The built-in corpus changes texts
+        # near rest, so its overall mean jerk would make the real motions score worst.
+        real_curve = transition_jerk_curve([features_to_joints(m) for m, _ in real], [[b] for _, b in real],
+                                           self.config.jerk_window)
         self.reference = _Reference(
             text_embeddings=embedder.texts([p.tagged for p in self.pairs]),
             motion_embeddings=embedder.motions([m for m, _ in real]),
-            jerk=mean_jerk([features_to_joints(m) for m, _ in real]),
+            jerk=float(real_curve.mean()),
         )
 
     def evaluate_real(self) -> dict[str, Estimate]:

@@ -376,7 +376,7 @@ def _columns_text() -> str:
     return (f"Columns: {names}. ↑ higher is better, ↓ lower is better, → closer to the real motions is better. "
             "Transition is the paper's Transition Fluency (mean |x[b-1] - x[b]| over the 263 normalised features "
             "at the boundary b); PJ / AUJ are the peak and area of the max-joint jerk over 30 frames centred on "
-            "the boundary (AUJ against the real motions' mean jerk); Skating is the share of foot-contact frames "
-            "(toe below 5 cm) where the foot slides faster than 0.5 m/s; Context is the share of second segments "
-            "whose correct performance depends on the first (body state, 'the other hand') that the generated "
-            "motion gets right, checked from the corpus's structured labels.")
+            "the boundary (AUJ against the real pairs' mean jerk in those windows); Skating is the share of "
+            "foot-contact frames (foot joint below 5 cm) where the foot slides faster than 0.5 m/s; Context is "
+            "the share of second segments whose correct performance depends on the first (body state, 'the other "
+            "hand') that the generated motion gets right, checked from the corpus's structured labels.")
