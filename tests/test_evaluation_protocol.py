@@ -241,6 +241,7 @@ def test_paper_tables_end_to_end_and_resume(corpus: Path, tmp_path: Path) -> Non
     for row in ROWS.values():
         assert f"| {row.title} |" in report
     assert (work / "runs" / "k5" / "generator.safetensors").is_file()
+    assert (work / "autoencoder" / "cache").is_dir()  # the first variant's text features, shared by the rest
     assert ModelConfig.load(work / "runs" / "k5" / "model_config.json").num_trans_tokens == 5
     # A rerun trains and evaluates nothing again: the same report from the saved rows.
     before = {p: p.stat().st_mtime_ns for p in (work / "results").iterdir()}

@@ -267,6 +267,10 @@ class PaperTables:
             shutil.copy2(self.autoencoder_dir / pretrained.AUTOENCODER_FILE, run / pretrained.AUTOENCODER_FILE)
         log.info("training generator variant %s into %s", key, run)
         train_generator(self.data, run, model_config, generator_train_config(self.budget, model_config))
+        shared_cache = self.autoencoder_dir / CACHE_DIR
+        if not shared_cache.is_dir() and (run / CACHE_DIR).is_dir():
+            # The first variant encoded the corpus's texts; the others start from its cache.
+            shutil.copytree(run / CACHE_DIR, shared_cache)
 
     # Evaluation ----------------------------------------------------------------------------
 

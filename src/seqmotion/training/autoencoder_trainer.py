@@ -35,14 +35,12 @@ from seqmotion.training.datasets import (
 )
 from seqmotion.training.distributed import Runtime
 from seqmotion.training.loop import (
+    EpochStage,
     StageResult,
-    TrainingLoop,
     folder_normalizer,
     prepare_model_folder,
-    reset_stage_files,
+    run_epoch_stage,
     single_process_runtime,
-    train_epochs,
-    write_stage_record,
 )
 
 log = logging.getLogger(__name__)
@@ -84,26 +82,11 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     def save() -> None:
         save_weights(run / AUTOENCODER_FILE, model.state_dict())
 
-    if not resume:
-        reset_stage_files(run, "autoencoder", runtime)
-    # Data loading and text encoding, for the record (not part of the resumable training time).
-    setup_s = time.perf_counter() - started
-    loop = TrainingLoop(stage="autoencoder", model=model, optimizer=optimizer, config=train_config, runtime=runtime,
-                        run_dir=run, train_step=train_step, eval_step=eval_step, save_weights=save,
-                        tensorboard=tensorboard)
-    if resume:
-        loop.resume()
-    write_stage_record(run, train_config, data_info, runtime, None, command)
-    try:
-        metrics = train_epochs(loop, train_set, val_set, collate_windows, train_config.epochs, "autoencoder")
-    finally:
-        loop.close()
-    result = StageResult(stage="autoencoder", steps=loop.state.step, epochs=loop.state.epoch,
-                         wall_time_s=loop.elapsed_s, stop_reason="max_steps" if loop.reached_max_steps else "epochs",
-                         metrics=metrics, weights=run / AUTOENCODER_FILE, model=model,
-                         extra={"setup_s": round(setup_s, 2)})
-    write_stage_record(run, train_config, data_info, runtime, result, command)
-    return result
+    spec = EpochStage(stage="autoencoder", model=model, optimizer=optimizer, train_step=train_step,
+                      eval_step=eval_step, save_weights=save, train_set=train_set, val_set=val_set,
+                      collate=collate_windows, weights=run / AUTOENCODER_FILE, data_info=data_info)
+    return run_epoch_stage(spec, train_config, runtime, run, resume=resume, tensorboard=tensorboard, command=command,
+                           started=started)
 
 
 def _windows(root: str | os.PathLike[str], split: str, data_format: DataFormat, normalizer: Normalizer,

@@ -49,12 +49,10 @@ from seqmotion.training.datasets import (
 )
 from seqmotion.training.distributed import Runtime
 from seqmotion.training.loop import (
+    EpochStage,
     StageResult,
-    TrainingLoop,
-    reset_stage_files,
+    run_epoch_stage,
     single_process_runtime,
-    train_epochs,
-    write_stage_record,
 )
 
 log = logging.getLogger(__name__)
@@ -232,22 +230,9 @@ def train_evaluator(data_root: str | os.PathLike[str], out_dir: str | os.PathLik
     def save() -> None:
         save_evaluator(model, out, normalizer, word_features.identifier, metadata)
 
-    if not resume:
-        reset_stage_files(out, STAGE, runtime)
     out.mkdir(parents=True, exist_ok=True)
-    setup_s = time.perf_counter() - started
-    loop = TrainingLoop(stage=STAGE, model=model, optimizer=optimizer, config=train_config, runtime=runtime,
-                        run_dir=out, train_step=train_step, eval_step=eval_step, save_weights=save,
-                        tensorboard=tensorboard)
-    if resume and loop.resume():
-        log.info("resumed the evaluator at step %d", loop.state.step)
-    write_stage_record(out, train_config, data_info, runtime, None, command)
-    try:
-        metrics = train_epochs(loop, train_set, val_set, collate, train_config.epochs, STAGE)
-    finally:
-        loop.close()
-    result = StageResult(stage=STAGE, steps=loop.state.step, epochs=loop.state.epoch, wall_time_s=loop.elapsed_s,
-                         stop_reason="max_steps" if loop.reached_max_steps else "epochs", metrics=metrics,
-                         weights=out, model=model, extra={"setup_s": round(setup_s, 2)})
-    write_stage_record(out, train_config, data_info, runtime, result, command)
-    return result
+    spec = EpochStage(stage=STAGE, model=model, optimizer=optimizer, train_step=train_step, eval_step=eval_step,
+                      save_weights=save, train_set=train_set, val_set=val_set, collate=collate, weights=out,
+                      data_info=data_info)
+    return run_epoch_stage(spec, train_config, runtime, out, resume=resume, tensorboard=tensorboard, command=command,
+                           started=started)

@@ -34,15 +34,13 @@ from seqmotion.training.datasets import (
 )
 from seqmotion.training.distributed import Runtime
 from seqmotion.training.loop import (
+    EpochStage,
     StageResult,
-    TrainingLoop,
     folder_normalizer,
     prepare_model_folder,
     prepare_text_features,
-    reset_stage_files,
+    run_epoch_stage,
     single_process_runtime,
-    train_epochs,
-    write_stage_record,
 )
 
 log = logging.getLogger(__name__)
@@ -96,23 +94,8 @@ def train_length(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[s
     def save() -> None:
         save_weights(run / LENGTH_FILE, model.state_dict())
 
-    if not resume:
-        reset_stage_files(run, "length", runtime)
-    # Data loading and text encoding, for the record (not part of the resumable training time).
-    setup_s = time.perf_counter() - started
-    loop = TrainingLoop(stage="length", model=model, optimizer=optimizer, config=train_config, runtime=runtime,
-                        run_dir=run, train_step=metrics_of, eval_step=eval_step, save_weights=save,
-                        tensorboard=tensorboard)
-    if resume:
-        loop.resume()
-    write_stage_record(run, train_config, data_info, runtime, None, command)
-    try:
-        metrics = train_epochs(loop, train_set, val_set, collate_text_lengths, train_config.epochs, "length")
-    finally:
-        loop.close()
-    result = StageResult(stage="length", steps=loop.state.step, epochs=loop.state.epoch, wall_time_s=loop.elapsed_s,
-                         stop_reason="max_steps" if loop.reached_max_steps else "epochs", metrics=metrics,
-                         weights=run / LENGTH_FILE, model=model,
-                         extra={"setup_s": round(setup_s, 2)})
-    write_stage_record(run, train_config, data_info, runtime, result, command)
-    return result
+    spec = EpochStage(stage="length", model=model, optimizer=optimizer, train_step=metrics_of, eval_step=eval_step,
+                      save_weights=save, train_set=train_set, val_set=val_set, collate=collate_text_lengths,
+                      weights=run / LENGTH_FILE, data_info=data_info)
+    return run_epoch_stage(spec, train_config, runtime, run, resume=resume, tensorboard=tensorboard, command=command,
+                           started=started)

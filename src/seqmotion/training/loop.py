@@ -397,6 +397,51 @@ def train_epochs(loop: TrainingLoop, train_set: Dataset, val_set: Dataset, colla
     return metrics
 
 
+@dataclasses.dataclass(frozen=True)
+class EpochStage:
+    """What an epoch-based stage (autoencoder, length, evaluator) hands :func:`run_epoch_stage`."""
+
+    stage: str
+    model: nn.Module
+    optimizer: torch.optim.Optimizer
+    train_step: TrainStep
+    eval_step: EvalStep
+    save_weights: Callable[[], None]
+    train_set: Dataset
+    val_set: Dataset
+    collate: Callable[[list], Any]
+    weights: Path  # the file (or folder) save_weights writes, for the result
+    data_info: Mapping[str, Any]
+
+
+def run_epoch_stage(spec: EpochStage, config: StageTrainConfig, runtime: Runtime, run_dir: Path, *,
+                    resume: bool, tensorboard: bool, command: Sequence[str] | None, started: float) -> StageResult:
+    """Train an epoch-based stage to the end (resuming unless ``resume`` is False) and record it.
+
+    ``started`` is when the stage began preparing its data: the time until the loop starts is
+    recorded as ``setup_s``, apart from the resumable training time.
+    """
+    if not resume:
+        reset_stage_files(run_dir, spec.stage, runtime)
+    setup_s = time.perf_counter() - started
+    loop = TrainingLoop(stage=spec.stage, model=spec.model, optimizer=spec.optimizer, config=config, runtime=runtime,
+                        run_dir=run_dir, train_step=spec.train_step, eval_step=spec.eval_step,
+                        save_weights=spec.save_weights, tensorboard=tensorboard)
+    if resume:
+        loop.resume()
+    write_stage_record(run_dir, config, spec.data_info, runtime, None, command)
+    try:
+        metrics = train_epochs(loop, spec.train_set, spec.val_set, spec.collate, config.epochs, spec.stage)
+    finally:
+        loop.close()
+    result = StageResult(stage=spec.stage, steps=loop.state.step, epochs=loop.state.epoch,
+                         wall_time_s=loop.elapsed_s, stop_reason="max_steps" if loop.reached_max_steps else "epochs",
+                         metrics=metrics, weights=spec.weights, model=spec.model,
+                         extra={"setup_s": round(setup_s, 2)})
+    write_stage_record(run_dir, config, spec.data_info, runtime, result, command)
+    return result
+
+
 def resolve_device(requested: str) -> torch.device:
     """``auto`` -> CUDA when available, else CPU; an explicit ``cuda`` without a GPU is an InputError."""
     device = choose_device(requested)
