@@ -414,7 +414,7 @@ def test_minilm_word_features_crop_and_unknown_words(minilm_words):
     assert pos[0, 2].argmax().item() == OTHER  # the NOUN tag of an unknown word is dropped
     assert pos[0, 1].argmax().item() == POS_CATEGORIES.index("Act_VIP")
 
-    with pytest.raises(InputError, match="no words"):
+    with pytest.raises(InputError, match="non-empty string"):
         minilm_words.encode(["  "], max_words=40)
     with pytest.raises(InputError, match="one string"):
         minilm_words.encode("a/DET man/NOUN", max_words=40)  # type: ignore[arg-type]

@@ -22,14 +22,13 @@ import torch
 from torch import nn
 
 from seqmotion.errors import CheckpointError, InputError
-
-# model.text keeps its VIP word table private (_VIP_OF_WORD); import it rather than keep a second copy.
-from seqmotion.model.text import _VIP_OF_WORD as VIP_GROUP_OF_WORD
 from seqmotion.model.text import (
     GLOVE_VECTOR_DIM,
     POS_CATEGORIES,
+    VIP_GROUP_OF_WORD,
     GloveTokenEncoder,
     MiniLMEncoder,
+    check_texts,
     parse_tagged_tokens,
 )
 
@@ -98,7 +97,7 @@ class GloveWordFeatures:
         _check_max_words(max_words)
         if max_words > self.max_words:
             raise InputError(f"these GloVe features were built for at most {self.max_words} words, got {max_words}")
-        cropped = [_join_tagged(_text_tokens(text)[:max_words]) for text in _check_texts(tagged_texts)]
+        cropped = [_join_tagged(_text_tokens(text)[:max_words]) for text in check_texts(tagged_texts)]
         rows = self._encoder.encode_tokens(cropped)
         return _pad([r[:, :WORD_DIM] for r in rows], [r[:, WORD_DIM:] for r in rows])
 
@@ -151,7 +150,7 @@ class MiniLMWordFeatures:
         """See :meth:`WordFeatures.encode`."""
         _check_max_words(max_words)
         word_rows, pos_rows = [], []
-        for text in _check_texts(tagged_texts):
+        for text in check_texts(tagged_texts):
             pairs = [("sos", "OTHER"), *_text_tokens(text)[:max_words], ("eos", "OTHER")]
             vectors, pos = [], []
             for word, tag in pairs:
@@ -204,18 +203,6 @@ def _text_tokens(text: str) -> list[tuple[str, str]]:
 def _join_tagged(pairs: Sequence[tuple[str, str]]) -> str:
     # parse_tagged_tokens splits on the last '/', so "word/TAG" round-trips even if word has a '/'.
     return " ".join(f"{word}/{tag}" for word, tag in pairs)
-
-
-def _check_texts(texts: Sequence[str]) -> list[str]:
-    if isinstance(texts, str):
-        raise InputError("expected a sequence of texts, got one string")
-    texts = list(texts)
-    if not texts:
-        raise InputError("expected at least one text")
-    for text in texts:
-        if not isinstance(text, str):
-            raise InputError(f"every text must be a string, got {type(text).__name__}")
-    return texts
 
 
 def _check_max_words(max_words: int) -> None:

@@ -199,7 +199,7 @@ _VIP_WORDS = {
                "raise wash stand kneel stroll rub bend balance flap jog shuffle lean rotate spin spread climb",
     "Desc_VIP": "slowly carefully fast careful slow quickly happy angry sad happily angrily sadly",
 }
-_VIP_OF_WORD = {word: group for group, words in _VIP_WORDS.items() for word in words.split()}
+VIP_GROUP_OF_WORD = {word: group for group, words in _VIP_WORDS.items() for word in words.split()}
 _POS_INDEX = {tag: i for i, tag in enumerate(POS_CATEGORIES)}
 
 
@@ -251,7 +251,7 @@ class GloveTokenEncoder:
             for word, tag in pairs:
                 if word in self.index:
                     rows.append(self.index[word])
-                    pos.append(_POS_INDEX.get(_VIP_OF_WORD.get(word, tag), _POS_INDEX["OTHER"]))
+                    pos.append(_POS_INDEX.get(VIP_GROUP_OF_WORD.get(word, tag), _POS_INDEX["OTHER"]))
                 else:
                     # T2M: unknown words read as 'unk' and their tag is forced to OTHER.
                     rows.append(self.index["unk"])
@@ -331,7 +331,7 @@ class FrozenTextFeatureCache:
         """(B, sentence_dim) CPU float32, one row per text (duplicates share the computation)."""
         if self.sentence_encoder is None:
             raise InputError("this text feature cache has no sentence encoder")
-        texts = _check_texts(texts)
+        texts = check_texts(texts)
         self._fill(self._sentences, "sentence.", texts, lambda new: list(self.sentence_encoder.encode_sentences(new)))
         return torch.stack([self._sentences[t] for t in texts])
 
@@ -339,7 +339,7 @@ class FrozenTextFeatureCache:
         """Zero-padded (B, L_max, token_dim) CPU float32 and the token counts (B,) int64."""
         if self.token_encoder is None:
             raise InputError("this text feature cache has no token encoder")
-        texts = _check_texts(texts)
+        texts = check_texts(texts)
         self._fill(self._tokens, "tokens.", texts, self.token_encoder.encode_tokens)
         rows = [self._tokens[t] for t in texts]
         lengths = torch.tensor([r.shape[0] for r in rows], dtype=torch.int64)
@@ -423,7 +423,8 @@ def _digest(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
 
 
-def _check_texts(texts: Sequence[str]) -> list[str]:
+def check_texts(texts: Sequence[str]) -> list[str]:
+    """``texts`` as a list, refusing one bare string, an empty list and empty or non-string entries."""
     if isinstance(texts, str):
         raise InputError("expected a sequence of texts, got one string")
     texts = list(texts)
