@@ -207,6 +207,24 @@ def test_evaluate_refuses_a_missing_split(tmp_path: Path, corpus: Path, evaluato
     assert "test" in capsys.readouterr().err
 
 
+def test_evaluate_reads_the_paper_layout_without_labels(tmp_path: Path, corpus: Path, evaluator_dir: Path,
+                                                        tiny_model: Path) -> None:
+    # STDM's folder and split-file names, and no structured labels: every metric but Context.
+    data = tmp_path / "STDM"
+    data.mkdir()
+    shutil.copytree(corpus / "joint_vecs", data / "STDM_joint_vecs_2")
+    shutil.copytree(corpus / "texts", data / "STDM_texts_5289")
+    for split, official in (("train", "train_4231"), ("val", "val_265"), ("test", "test_793")):
+        shutil.copy(corpus / f"{split}.txt", data / f"{official}.txt")
+    for name in ("Mean.npy", "Std.npy"):
+        shutil.copy(corpus / name, data / name)
+    js = tmp_path / "rows.json"
+    assert main(["evaluate", "--checkpoint", str(tiny_model), "--data", str(data), "--evaluator", str(evaluator_dir),
+                 "--split", "train", "--replications", "1", "--mm-repeats", "2", "--json", str(js)]) == 0
+    rows = json.loads(js.read_text())
+    assert "context" not in rows["Ours"] and "transition" in rows["Ours"] and "top3" in rows["Real motions"]
+
+
 def test_evaluate_refuses_a_model_of_another_representation(tmp_path: Path, corpus: Path, evaluator_dir: Path,
                                                             tiny_model: Path, capsys) -> None:
     run = tmp_path / "kit"
