@@ -253,6 +253,7 @@ def test_paper_tables_end_to_end_and_resume(corpus: Path, tmp_path: Path) -> Non
     work, out = tmp_path / "work", tmp_path / "results.md"
     experiment = PaperTables(corpus, work, BUDGETS["tiny"])
     report = experiment.run(out)
+    assert "Compute recorded in the work folder: training" in report
     assert out.read_text() == report
     for table in ("## Table 2", "## Table 4", "## Table 5"):
         assert table in report
@@ -266,3 +267,10 @@ def test_paper_tables_end_to_end_and_resume(corpus: Path, tmp_path: Path) -> Non
     again = experiment.run(out)
     assert again.split("\n", 4)[4] == report.split("\n", 4)[4]  # everything after the timing line
     assert before == {p: p.stat().st_mtime_ns for p in (work / "results").iterdir()}
+    # --also adds an already trained model as an extra Table 2 row; only that row is evaluated.
+    extended = PaperTables(corpus, work, BUDGETS["tiny"], also=[("Ours, longer", str(work / "runs" / "ours"))])
+    report = extended.run(out)
+    assert "| Ours, longer |" in report.split("## Table 4")[0]
+    assert before == {p: p.stat().st_mtime_ns for p in before}
+    with pytest.raises(InputError, match="distinct"):
+        PaperTables(corpus, work, BUDGETS["tiny"], also=[("A", str(work / "runs" / "ours"))] * 2)

@@ -16,7 +16,7 @@ import json
 import logging
 from pathlib import Path
 
-from seqmotion.cli.options import add_seed, add_word_features, positive_int
+from seqmotion.cli.options import add_seed, add_word_features, parse_named_models, positive_int
 from seqmotion.errors import CheckpointError, InputError
 
 log = logging.getLogger(__name__)
@@ -53,16 +53,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.md", help="also write the table here")
     parser.add_argument("--json", type=Path, default=None, metavar="FILE", help="write every estimate as JSON")
     parser.set_defaults(func=run)
-
-
-def _parse_baselines(items: list[str]) -> list[tuple[str, str]]:
-    out = []
-    for item in items:
-        name, sep, run = item.partition("=")
-        if not sep or not name.strip() or not run.strip():
-            raise InputError(f"--baseline must be NAME=RUN, got {item!r}")
-        out.append((name.strip(), run.strip()))
-    return out
 
 
 def _load_evaluator(args: argparse.Namespace):
@@ -111,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     if not args.data.is_dir():
         raise InputError(f"--data folder not found: {args.data}")
-    models = [("Ours", args.checkpoint), *_parse_baselines(args.baseline)]
+    models = [("Ours", args.checkpoint), *parse_named_models(args.baseline, '--baseline')]
     folders = [(name, pretrained.resolve_model_dir(run)) for name, run in models]
     for name, folder in folders:  # refuse a checkpoint of another representation before any work
         config = ModelConfig.load(folder / pretrained.MODEL_CONFIG_FILE)

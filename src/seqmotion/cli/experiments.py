@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seqmotion.cli.options import add_word_features, positive_int
+from seqmotion.cli.options import add_word_features, parse_named_models, positive_int
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,6 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="folder for the trained evaluator, autoencoder, variants and per-row results")
     tables.add_argument("--out", type=Path, default=Path("docs/results.md"), metavar="FILE.md",
                         help="the report (default docs/results.md)")
+    tables.add_argument("--also", action="append", default=[], metavar="NAME=RUN",
+                        help="evaluate an already trained model too, as an extra row NAME of Table 2 (repeatable)")
     tables.add_argument("--threads", type=positive_int, default=None, metavar="N", help="CPU threads for torch")
     add_word_features(tables)
     tables.set_defaults(func=run)
@@ -43,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     experiment = PaperTables(args.data, args.work, budget_named(args.budget), args.word_features,
-                             None if args.glove_dir is None else str(args.glove_dir))
+                             None if args.glove_dir is None else str(args.glove_dir),
+                             also=parse_named_models(args.also))
     report = experiment.run(args.out)
     print(report)
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from seqmotion.errors import InputError
+
 
 def positive_int(text: str) -> int:
     try:
@@ -40,3 +42,14 @@ def add_word_features(parser: argparse.ArgumentParser) -> None:
                        "T2M's GloVe our_vab files (--glove-dir)")
     group.add_argument("--glove-dir", type=Path, default=None, metavar="DIR",
                        help="folder with our_vab_data.npy, our_vab_words.pkl, our_vab_idx.pkl")
+
+
+def parse_named_models(items: list[str], flag: str = "--also") -> list[tuple[str, str]]:
+    """``NAME=RUN`` options as (name, model folder) pairs; a malformed one raises InputError."""
+    out = []
+    for item in items:
+        name, sep, run = item.partition("=")
+        if not sep or not name.strip() or not run.strip():
+            raise InputError(f"{flag} must be NAME=RUN, got {item!r}")
+        out.append((name.strip(), run.strip()))
+    return out
