@@ -33,6 +33,7 @@ from seqmotion.experiments.paper_tables import (
     ROWS,
     VARIANTS,
     PaperTables,
+    curriculum_steps,
     generator_train_config,
 )
 from seqmotion.model.config import ModelConfig
@@ -239,13 +240,17 @@ def test_evaluate_refuses_a_model_of_another_representation(tmp_path: Path, corp
 
 def test_generator_budget_gives_every_variant_the_same_steps() -> None:
     budget = BUDGETS["cpu"]
-    for key in ("ours", "no_segmented", "t2m"):
-        config = generator_train_config(budget, VARIANTS[key].model_config("small"))
-        assert config.max_steps == 400
-    with_curriculum = generator_train_config(budget, VARIANTS["ours"].model_config("small"))
-    without = generator_train_config(budget, VARIANTS["no_segmented"].model_config("small"))
+    # 20 pairs within 10 snippets (one partial batch), 3,120 within 23 (97 full batches), then > 100 batches.
+    pair_snippets = [8] * 20 + [20] * 3100 + [30] * 5800 + [49] * 300
+    assert curriculum_steps((10, 23, 36, 49), pair_snippets, 32, 100) == 1 + 97 + 100 + 100
+    for key in ("ours", "no_segmented", "t2m", "k5"):
+        config = generator_train_config(budget, VARIANTS[key].model_config("small"), pair_snippets)
+        assert config.max_steps == 298
+    with_curriculum = generator_train_config(budget, VARIANTS["ours"].model_config("small"), pair_snippets)
+    without = generator_train_config(budget, VARIANTS["no_segmented"].model_config("small"), pair_snippets)
     assert (with_curriculum.curriculum_step, with_curriculum.max_sub_epochs) == (13, 1)  # 10, 23, 36, 49 snippets
-    assert without.max_sub_epochs * without.sub_epoch_steps == 400
+    assert without.max_sub_epochs * without.sub_epoch_steps >= 298  # then max_steps stops it at 298
+    assert generator_train_config(budget, VARIANTS["ours"].model_config("small")).max_steps == 400  # no data given
 
 
 @pytest.mark.slow
@@ -261,6 +266,8 @@ def test_paper_tables_end_to_end_and_resume(corpus: Path, tmp_path: Path) -> Non
         assert f"| {row.title} |" in report
     assert (work / "runs" / "k5" / "generator.safetensors").is_file()
     assert (work / "autoencoder" / "cache").is_dir()  # the first variant's text features, shared by the rest
+    steps = {k: json.loads((work / "runs" / k / "train_generator.json").read_text())["steps"] for k in VARIANTS}
+    assert steps["no_segmented"] == steps["ours"] == steps["k3"]  # the same budget with or without the curriculum
     assert ModelConfig.load(work / "runs" / "k5" / "model_config.json").num_trans_tokens == 5
     # A rerun trains and evaluates nothing again: the same report from the saved rows.
     before = {p: p.stat().st_mtime_ns for p in (work / "results").iterdir()}

@@ -33,6 +33,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from seqmotion import pretrained
 from seqmotion.errors import InputError
 from seqmotion.evaluation.metrics import Estimate
@@ -52,6 +54,7 @@ from seqmotion.training.config import (
     curriculum_stages,
     train_preset,
 )
+from seqmotion.training.datasets import crop_pair
 
 log = logging.getLogger(__name__)
 
@@ -182,8 +185,25 @@ def _stage_done(folder: Path, stage: str) -> bool:
     return record.is_file() and "stop_reason" in load_json(record)
 
 
-def generator_train_config(budget: Budget, model_config: ModelConfig) -> GeneratorTrainConfig:
-    """The budget's generator settings: the same number of optimiser steps for every variant."""
+def curriculum_steps(stages: Sequence[int], pair_snippets: Sequence[int], batch_size: int, cap: int) -> int:
+    """Optimiser steps of one sub-epoch per stage: a stage trains on the pairs within its limit.
+
+    Mirrors :meth:`TrainingLoop.epoch_batches` (the last partial batch is dropped unless it is the
+    only one) capped at ``cap`` batches. The first stages of the corpus hold few pairs (20 pairs
+    have both segments within 10 snippets), so this is less than ``stages × cap``.
+    """
+    counts = np.searchsorted(np.sort(np.asarray(pair_snippets)), stages, side="right")
+    return int(sum(min(cap, max(1, n // batch_size)) for n in counts if n > 0))
+
+
+def generator_train_config(budget: Budget, model_config: ModelConfig,
+                           pair_snippets: Sequence[int] | None = None) -> GeneratorTrainConfig:
+    """The budget's generator settings: the same number of optimiser steps for every variant.
+
+    With the curriculum a variant runs one capped sub-epoch per stage; ``pair_snippets`` (the
+    curriculum length max(A, B) of every training pair) tells how many steps that is, and a
+    variant without the curriculum gets exactly as many at full length.
+    """
     preset = train_preset("generator", budget.model_preset)
     assert isinstance(preset, GeneratorTrainConfig)
     if budget.generator_steps is None:
@@ -191,10 +211,15 @@ def generator_train_config(budget: Budget, model_config: ModelConfig) -> Generat
     sub_epoch_steps = budget.generator_steps // budget.generator_stages
     span = model_config.max_snippets - model_config.curriculum_start_snippets
     step = max(1, math.ceil(span / (budget.generator_stages - 1)))
+    with_curriculum = dataclasses.replace(model_config, curriculum=True)
+    total = budget.generator_steps
+    if pair_snippets is not None:
+        total = curriculum_steps(curriculum_stages(with_curriculum, step), pair_snippets, preset.batch_size,
+                                 sub_epoch_steps)
     stages = len(curriculum_stages(model_config, step)) if model_config.curriculum else 1
     return dataclasses.replace(preset, curriculum_step=step, sub_epoch_steps=sub_epoch_steps,
-                               max_sub_epochs=math.ceil(budget.generator_steps / (sub_epoch_steps * stages)),
-                               max_steps=budget.generator_steps, epochs=None)
+                               max_sub_epochs=math.ceil(total / (sub_epoch_steps * stages)), max_steps=total,
+                               epochs=None)
 
 
 class PaperTables:
@@ -209,6 +234,7 @@ class PaperTables:
         self.glove_dir = glove_dir
         if not self.data.is_dir():
             raise InputError(f"--data folder not found: {self.data}")
+        self._snippets: list[int] | None = None
         self.rows = dict(ROWS)
         self.extra_keys: list[str] = []
         for name, model in also:
@@ -277,11 +303,26 @@ class PaperTables:
                 shutil.copytree(cache, run / CACHE_DIR, dirs_exist_ok=True)
             shutil.copy2(self.autoencoder_dir / pretrained.AUTOENCODER_FILE, run / pretrained.AUTOENCODER_FILE)
         log.info("training generator variant %s into %s", key, run)
-        train_generator(self.data, run, model_config, generator_train_config(self.budget, model_config))
+        config = generator_train_config(self.budget, model_config, self._pair_snippets())
+        train_generator(self.data, run, model_config, config)
         shared_cache = self.autoencoder_dir / CACHE_DIR
         if not shared_cache.is_dir() and (run / CACHE_DIR).is_dir():
             # The first variant encoded the corpus's texts; the others start from its cache.
             shutil.copytree(run / CACHE_DIR, shared_cache)
+
+    def _pair_snippets(self) -> list[int]:
+        """Curriculum length (max of the cropped A and B, in snippets) of every training pair."""
+        from seqmotion.training.datasets import load_split
+
+        if self._snippets is None:
+            split = load_split(self.data, "train")
+            unit, frames = 4, 196
+            self._snippets = []
+            for a, b in split.adjacent_pairs():
+                crop_a, crop_b = crop_pair(len(split.motions[a]), len(split.motions[b]), unit, frames)
+                if crop_a.stop - crop_a.start >= unit and crop_b.stop - crop_b.start >= unit:
+                    self._snippets.append(max(crop_a.stop - crop_a.start, crop_b.stop - crop_b.start) // unit)
+        return self._snippets
 
     # Evaluation ----------------------------------------------------------------------------
 
