@@ -1,6 +1,6 @@
-"""Generation speed and memory of the ``small`` and ``paper`` presets, fp32 and int8, CPU or CUDA.
+"""Generation speed and memory of the ``small`` and ``paper`` presets, fp32 / int8 / bf16, CPU or CUDA.
 
-    .venv/bin/python benchmarks/generation.py                       # CPU, both presets, fp32 + int8
+    .venv/bin/python benchmarks/generation.py                       # CPU, both presets, fp32 + int8 + bf16
     .venv/bin/python benchmarks/generation.py --device cuda         # on a GPU (fp32 only)
     .venv/bin/python benchmarks/generation.py --presets small --batches 32 --repeats 5
 
@@ -15,7 +15,7 @@ What is measured, per preset and precision, each in a fresh process (so peak mem
   text never seen before, so the frozen MiniLM encoding is included;
 * **peak memory**: the process's peak RSS (``resource``) on CPU, measured in batch order, so
   a row's figure is the peak up to that batch; ``torch.cuda.max_memory_allocated`` on CUDA;
-* **int8 vs fp32**: the transition jump (the official Transition metric: mean |x[L-1] - x[L]|
+* **int8 / bf16 vs fp32**: the transition jump (the official Transition metric: mean |x[L-1] - x[L]|
   over the normalised dims at each boundary) and the mean relative feature difference, over 16
   samples of the same 4-text script (4 s each) and seed in both precisions.
 
@@ -39,7 +39,7 @@ import torch
 
 from seqmotion.model import LengthEstimator, ModelConfig, SequentialMotionGenerator
 from seqmotion.model.text import build_text_feature_cache
-from seqmotion.pipeline import SequentialMotionPipeline, quantize_int8, resolve_device
+from seqmotion.pipeline import SequentialMotionPipeline, cast_rollout_bf16, quantize_int8, resolve_device
 from seqmotion.pretrained import MODEL_CONFIG_FILE, default_model_dir
 from seqmotion.representation import Normalizer
 
@@ -60,7 +60,7 @@ def build_pipeline(preset: str, precision: str, device: torch.device) -> tuple[S
     if (folder / MODEL_CONFIG_FILE).is_file():
         shipped = ModelConfig.load(folder / MODEL_CONFIG_FILE)
         if shipped == ModelConfig.preset(preset, shipped.mode):
-            quantize = "int8" if precision == "int8" else None
+            quantize = None if precision == "fp32" else precision
             return SequentialMotionPipeline.from_pretrained("default", device=str(device), quantize=quantize), \
                 "shipped"
     config = ModelConfig.preset(preset)
@@ -71,6 +71,8 @@ def build_pipeline(preset: str, precision: str, device: torch.device) -> tuple[S
     estimator.to(device).eval()
     if precision == "int8":
         quantize_int8(model)
+    elif precision == "bf16":
+        cast_rollout_bf16(model)
     return SequentialMotionPipeline(model, Normalizer(np.zeros(263), np.ones(263)), estimator), "random init"
 
 
@@ -192,8 +194,8 @@ def latency_and_precision_table(results: list[dict[str, Any]]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--presets", nargs="+", default=["small", "paper"], choices=["tiny", "small", "paper"])
-    parser.add_argument("--precisions", nargs="+", default=None, choices=["fp32", "int8"],
-                        help="default: fp32 and int8 on CPU, fp32 on CUDA")
+    parser.add_argument("--precisions", nargs="+", default=None, choices=["fp32", "int8", "bf16"],
+                        help="default: fp32, int8 and bf16 on CPU, fp32 and bf16 on CUDA")
     parser.add_argument("--device", default="cpu", help="cpu, cuda or auto (default cpu)")
     parser.add_argument("--batches", nargs="+", type=int, default=[32, 128], help="batch sizes besides 1")
     parser.add_argument("--segments", type=int, default=2, help="full 196-frame segments per measurement")
@@ -201,7 +203,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     args = parser.parse_args(argv)
     device = resolve_device(args.device)
-    precisions = args.precisions or (["fp32", "int8"] if device.type == "cpu" else ["fp32"])
+    precisions = args.precisions or (["fp32", "int8", "bf16"] if device.type == "cpu" else ["fp32", "bf16"])
     if device.type != "cpu" and "int8" in precisions:
         parser.error("int8 dynamic quantisation runs on the CPU only")
     results = []

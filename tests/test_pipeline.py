@@ -467,6 +467,22 @@ def test_int8_quantisation_runs_and_stays_close(model_dir, pipe) -> None:
     assert 0 < error < 0.05
 
 
+def test_bf16_rollout_keeps_the_decoder_in_float32(model_dir, pipe) -> None:
+    config = ModelConfig.load(model_dir / MODEL_CONFIG_FILE)
+    fast = SequentialMotionPipeline.from_pretrained(model_dir, device="cpu", quantize="bf16",
+                                                    text_features=fake_cache(config))
+    assert fast.model.vae.prior.cells[0].weight_ih.dtype == torch.bfloat16
+    assert fast.model.autoencoder.decoder.out.weight.dtype == torch.float32
+    reference = pipe(list(TEXTS), [4, 3, 2], seed=0)
+    result = fast(list(TEXTS), [4, 3, 2], seed=0)
+    assert result.features.dtype == np.float32 and result.spans == reference.spans
+    error = np.abs(result.features - reference.features).mean() / np.abs(reference.features).mean()
+    assert 0 < error < 0.05
+    session = fast.session(seed=0)  # joint decoding of bf16 codes, streamed
+    said = [session.say(text, seconds).features for text, seconds in zip(TEXTS, [4, 3, 2], strict=True)]
+    np.testing.assert_array_equal(np.concatenate([*said, session.pending().features]), result.features)
+
+
 def test_real_minilm_text_encoder(model_dir) -> None:
     pipe = SequentialMotionPipeline.from_pretrained(model_dir, device="cpu")
     assert pipe.model.text_features.token_encoder.identifier.startswith("minilm")

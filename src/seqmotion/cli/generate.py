@@ -62,7 +62,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--segment-decoding", action="store_true",
                         help="decode every segment on its own as the official code does (default: the snippet "
                         "codes are decoded as one sequence across boundaries)")
-    parser.add_argument("--quantize", choices=QUANTIZATIONS, help="int8 dynamic quantisation (CPU only)")
+    parser.add_argument("--quantize", choices=QUANTIZATIONS,
+                        help="int8: dynamic quantisation (CPU only); bf16: the rollout in bfloat16 (fast on CPUs "
+                        "with AMX / AVX-512 BF16 and on GPUs)")
     parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda (default auto)")
     parser.add_argument("--no-video", action="store_true", help="do not render the MP4")
     parser.add_argument("--units", choices=("m", "cm"), default="m", help="BVH length unit (default metres)")

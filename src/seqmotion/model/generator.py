@@ -381,9 +381,18 @@ class SequentialMotionGenerator(nn.Module):
             noise = torch.randn(steps, batch, self.config.latent_dim, generator=generator).to(device, dtype)
         codes = self._rollout_sample(cond, start, positions, noise, steps)
         codes = codes * length_mask(counts, steps).unsqueeze(-1).to(dtype)
-        motion = self.autoencoder.decode(codes, counts)
+        motion = self.decode(codes, counts)
         motion = motion * length_mask(counts * self.config.unit_length, motion.shape[1]).unsqueeze(-1).to(dtype)
         return GeneratedSegment(codes=codes, motion=motion, num_snippets=counts)
+
+    def decode(self, codes: torch.Tensor, num_snippets: torch.Tensor | None = None) -> torch.Tensor:
+        """Normalised motion (B, 4N, 263) of snippet codes, in the autoencoder's own precision.
+
+        With a bfloat16 rollout (``pipe(..., precision="bf16")``) the decoder stays float32: it
+        runs once per segment, and its output is the motion itself.
+        """
+        weight = self.autoencoder.decoder.out.weight
+        return self.autoencoder.decode(codes.to(weight.dtype), num_snippets)
 
     def _rollout_sample(self, cond: TextConditioning, start: torch.Tensor, positions: torch.Tensor,
                         noise: torch.Tensor | None, steps: int) -> torch.Tensor:

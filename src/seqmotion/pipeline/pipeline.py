@@ -66,8 +66,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-Quantization = Literal["int8"]
-QUANTIZATIONS: tuple[str, ...] = ("int8",)
+Quantization = Literal["int8", "bf16"]
+QUANTIZATIONS: tuple[str, ...] = ("int8", "bf16")
 # One batch holds every sample of a request; beyond this the memory of long scripts explodes.
 MAX_NUM_SAMPLES = 256
 MAX_SEED = 2**63 - 1
@@ -125,6 +125,18 @@ def quantize_int8(model: SequentialMotionGenerator) -> None:
         warnings.filterwarnings("ignore", message=r".*torch\.ao\.quantization is deprecated.*")
         warnings.filterwarnings("ignore", message=r".*quantize_per_tensor.*deprecated.*")
         torch.ao.quantization.quantize_dynamic(model.vae, {nn.Linear, nn.GRUCell}, dtype=torch.qint8, inplace=True)
+
+
+def cast_rollout_bf16(model: SequentialMotionGenerator) -> None:
+    """bfloat16 weights for everything but the motion autoencoder, in place.
+
+    On CPUs with AMX or AVX-512 BF16 (and on GPUs) the per-step networks then run their matrix
+    products in bfloat16, about 3x faster batched than float32 here; the autoencoder stays
+    float32, so the codes are decoded (and the motion written) at full precision.
+    """
+    for name, child in model.named_children():
+        if name != "autoencoder":
+            child.to(torch.bfloat16)
 
 
 def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> None:
@@ -241,8 +253,8 @@ class GenerationStream:
         if self._decodes_jointly and not first:
             context = self._seam_context()
             context_frames = context.shape[1] * UNIT_LENGTH
-            motion = model.autoencoder.decode(torch.cat([context, segment.codes], dim=1),
-                                              generated_counts.to(context.device) + context.shape[1])
+            motion = model.decode(torch.cat([context, segment.codes], dim=1),
+                                  generated_counts.to(context.device) + context.shape[1])
         # De-normalised where the model ran (batched, multi-threaded): numpy per sample costs more at large batch.
         motion = self.pipeline.normalizer.denormalize_torch(motion.detach()).to("cpu", torch.float32).numpy()
         frames = (generated_counts * UNIT_LENGTH).tolist()
@@ -297,7 +309,8 @@ class SequentialMotionPipeline:
         """Load a model folder (``"default"``: the shipped model; see :mod:`seqmotion.pretrained`).
 
         ``device`` is ``"auto"`` (CUDA if available), ``"cpu"`` or ``"cuda[:i]"``.
-        ``quantize="int8"`` applies int8 dynamic quantisation (CPU only). ``text_features``
+        ``quantize="int8"`` applies int8 dynamic quantisation (CPU only); ``"bf16"`` runs
+        the generator's rollout in bfloat16 (:func:`cast_rollout_bf16`). ``text_features``
         replaces the frozen text encoders the config names (by default the bundled MiniLM,
         loaded offline); ``clip_source`` / ``glove_dir`` locate the optional ones.
         A missing or mismatched file raises :class:`~seqmotion.errors.CheckpointError`.
@@ -306,8 +319,8 @@ class SequentialMotionPipeline:
         if quantize is not None and quantize not in QUANTIZATIONS:
             raise InputError(f"quantize must be one of {', '.join(QUANTIZATIONS)} or None, got {quantize!r}")
         target = resolve_device(device)
-        if quantize is not None and target.type != "cpu":
-            raise InputError(f"{quantize} dynamic quantisation runs on the CPU only; use device='cpu'")
+        if quantize == "int8" and target.type != "cpu":
+            raise InputError("int8 dynamic quantisation runs on the CPU only; use device='cpu'")
         folder = pretrained.resolve_model_dir(model)
         config = ModelConfig.load(folder / pretrained.MODEL_CONFIG_FILE)
         normalizer = pretrained.load_normalizer(folder)
@@ -326,6 +339,8 @@ class SequentialMotionPipeline:
             estimator.to(target).eval()
         if quantize == "int8":
             quantize_int8(generator)
+        elif quantize == "bf16":
+            cast_rollout_bf16(generator)
         log.info("loaded %s (%s preset sizes, mode %s) on %s%s in %.1f s", folder, _preset_name(config), config.mode,
                  target, f" with {quantize} weights" if quantize else "", time.perf_counter() - started)
         return cls(generator, normalizer, estimator)
