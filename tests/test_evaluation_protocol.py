@@ -238,6 +238,25 @@ def test_evaluate_refuses_a_model_of_another_representation(tmp_path: Path, corp
     assert "251-d features" in capsys.readouterr().err
 
 
+def test_quality_script_reports_fluency_and_context(corpus: Path, tiny_model: Path, tmp_path: Path) -> None:
+    from seqmotion.evaluation.quality import main as quality_main
+
+    js = tmp_path / "quality.json"
+    assert quality_main(["--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "4",
+                         "--json", str(js)]) == 0
+    joint = json.loads(js.read_text())
+    assert joint["sequences"] == 4 and joint["transitions"] >= 4
+    fluency = joint["transition_fluency"]
+    assert fluency["ratio"] == pytest.approx(fluency["generated"] / fluency["real"])
+    assert joint["context"]["real"]["context_accuracy"] == 1.0  # the checker is exact on real sequences
+    assert quality_main(["--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "4",
+                         "--json", str(js), "--segment-decoding"]) == 0
+    separate = json.loads(js.read_text())
+    assert separate["transition_fluency"]["real"] == fluency["real"]
+    assert separate["transition_fluency"]["generated"] != fluency["generated"]
+    assert quality_main(["--model", str(tiny_model), "--data", str(tmp_path / "missing")]) == 2
+
+
 def test_generator_budget_gives_every_variant_the_same_steps() -> None:
     budget = BUDGETS["cpu"]
     # 20 pairs within 10 snippets (one partial batch), 3,120 within 23 (97 full batches), then > 100 batches.

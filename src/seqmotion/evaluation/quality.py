@@ -6,8 +6,10 @@ For every test sequence the model gets the real texts and the real segment durat
 the generated motion is compared with the real one on:
 
 * **transition fluency** (paper Eq. 7, the official code's definition): mean over the 263
-  normalised dimensions of |x[b-1] - x[b]| at every text boundary b, both normalised with the
-  dataset's Mean/Std; reported for real and generated motions and as their ratio;
+  normalised dimensions of |x[b-1] - x[b]| at every text boundary b, both normalised as the
+  models are (the dataset's Mean, its Std with T2M's feature weights, as in
+  :func:`~seqmotion.training.datasets.training_normalizer`; the same as ``seqmotion evaluate``);
+  reported for real and generated motions and as their ratio;
 * **context accuracy** (see :mod:`seqmotion.evaluation.context`): on segments whose right
   performance depends on the previous text, is the final body state right (pelvis height,
   knees, thighs), and does "the other hand" move the opposite wrist. The same checker is run
@@ -25,12 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
-from seqmotion.data import SequentialSample, load_mean_std, load_sequential
+from seqmotion.data import SequentialSample, load_sequential
 from seqmotion.errors import InputError, SeqmotionError
 from seqmotion.evaluation.context import ContextResult, check_sequence
 from seqmotion.evaluation.transitions import transition_fluency
 from seqmotion.representation import Normalizer, features_to_joints
 from seqmotion.synth.labels import SegmentLabel
+from seqmotion.training.datasets import training_normalizer
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +49,8 @@ def _boundaries(lengths: Sequence[int]) -> list[int]:
     return [0, *np.cumsum(lengths)[:-1].tolist()]
 
 
-def evaluate_quality(pipeline, samples: Sequence[SequentialSample], normalizer: Normalizer, seed: int = 0) -> dict:
+def evaluate_quality(pipeline, samples: Sequence[SequentialSample], normalizer: Normalizer, seed: int = 0,
+                     joint_decoding: bool = True, slerp: bool = False) -> dict:
     """Transition fluency and context accuracy of ``pipeline`` and of the real motions."""
     real_fluency: list[float] = []
     generated_fluency: list[float] = []
@@ -61,7 +65,7 @@ def evaluate_quality(pipeline, samples: Sequence[SequentialSample], normalizer: 
 
         texts = [segment.caption.text for segment in sample.segments]
         seconds = [segment.length / pipeline.fps for segment in sample.segments]
-        motion = pipeline(texts, seconds, seed=seed + index)
+        motion = pipeline(texts, seconds, seed=seed + index, joint_decoding=joint_decoding, slerp=slerp)
         bounds = [span.start for span in motion.spans]
         generated_fluency += transition_fluency(motion.features, bounds, normalizer)
         generated_context += check_sequence(motion.joints, bounds, labels)
@@ -83,6 +87,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--max-sequences", type=int, default=None, help="evaluate only the first N sequences")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    parser.add_argument("--segment-decoding", action="store_true",
+                        help="decode every segment on its own (the official decoding) instead of jointly")
+    parser.add_argument("--slerp", action="store_true", help="the official Slerp at every boundary")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
@@ -94,7 +101,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             samples = samples[: args.max_sequences]
         if not samples:
             raise InputError(f"no {args.split} sequences in {args.data}")
-        report = evaluate_quality(pipeline, samples, Normalizer(*load_mean_std(args.data)), seed=args.seed)
+        report = evaluate_quality(pipeline, samples, training_normalizer(args.data), seed=args.seed,
+                                  joint_decoding=not args.segment_decoding, slerp=args.slerp)
     except SeqmotionError as exc:
         print(f"quality: error: {exc}", file=sys.stderr)
         return 2
