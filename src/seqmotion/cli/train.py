@@ -45,11 +45,12 @@ def _non_negative_float(text: str) -> float:
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "train",
-        help="train the autoencoder, generator or length estimator of a model",
+        help="train the autoencoder, generator or length estimator of a model, or an evaluator",
         description="Train one stage of a model into the model folder --out: first 'autoencoder', then "
         "'generator' (reads the folder's autoencoder), and 'length' (independent). --data is a sequential "
         "dataset (the built-in corpus, or the paper's layout) or a HumanML3D folder. The 'small' preset "
-        "trains all three stages on the built-in corpus in about an hour on two CPU cores.",
+        "trains all three stages on the built-in corpus in about an hour on two CPU cores. 'evaluator' trains "
+        "the text-motion matching evaluator of `seqmotion evaluate` into its own folder.",
     )
     parser.add_argument("stage", choices=STAGES, help="which stage to train")
     parser.add_argument("--data", type=Path, required=True, metavar="DIR",
