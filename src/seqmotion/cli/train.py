@@ -49,7 +49,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Train one stage of a model into the model folder --out: first 'autoencoder', then "
         "'generator' (reads the folder's autoencoder), and 'length' (independent). --data is a sequential "
         "dataset (the built-in corpus, or the paper's layout) or a HumanML3D folder. The 'small' preset "
-        "trains all three stages on the built-in corpus in about an hour on two CPU cores. 'evaluator' trains "
+        "trains all three stages on the built-in corpus in about 90 minutes on two CPU cores. 'evaluator' trains "
         "the text-motion matching evaluator of `seqmotion evaluate` into its own folder.",
     )
     parser.add_argument("stage", choices=STAGES, help="which stage to train")

@@ -311,7 +311,7 @@ _PRESET_SIZES: dict[str, dict[str, int]] = {
         "hidden_dim": 1024, "latent_dim": 128, "trans_layers": 4, "trans_heads": 4,
         "trans_ff_dim": 1024, "length_hidden_dim": 512,
     },
-    # Trainable on two CPU cores in about an hour on ~20 h of motion (the shipped default).
+    # Trainable on two CPU cores in about 90 minutes on ~20 h of motion (the shipped default).
     "small": {
         "ae_hidden_dim": 256, "code_dim": 128, "text_hidden_dim": 128, "att_dim": 128,
         "hidden_dim": 256, "latent_dim": 32, "trans_layers": 2, "trans_heads": 4,

@@ -2,7 +2,7 @@
 
 One small frozen dataclass per stage, saved as JSON in ``train_<stage>.json`` beside the
 weights. The ``paper`` presets are the official recipes (SPECS §0, §2.3); ``small`` fits the
-three stages of the shipped default into about an hour on two CPU cores on the built-in
+three stages of the shipped default into about 90 minutes on two CPU cores on the built-in
 corpus (measured, see the preset's comment); ``tiny`` runs in seconds for tests.
 
 The length curriculum's rule (start length, sub-epoch limit, patience, rise tolerance, on/off)
@@ -212,13 +212,14 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "length": {"lr": 1e-4, "batch_size": 64, "epochs": 300, "grad_clip": 0.5, "checkpoint_every": 2000},
         "evaluator": {"lr": 1e-4, "batch_size": 32, "epochs": 300, "checkpoint_every": 2000},
     },
-    # About one hour for all three stages on 2 CPU cores and the built-in corpus, measured on
-    # its 17,000 segments (steps/s in each stage's train CSV): autoencoder 5,000 steps at
-    # ~0.05 s; generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4
-    # sub-epochs of at most 130 steps at 0.2-0.6 s; length 20 epochs of ~210 steps at ~0.03 s.
+    # About 90 minutes for all three stages on 2 CPU cores and the built-in corpus, measured on
+    # its 17,000 segments (docs/training.md): autoencoder 15,000 steps at ~0.05-0.09 s (21 min;
+    # 1,000 steps left the feet jittering, 5,000 still doubled the reconstruction error);
+    # generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4 sub-epochs of at
+    # most 130 steps at 0.5-1 s (67 min); length 20 epochs of ~210 steps at ~0.03 s (2 min).
     # lr is raised over the paper's where the budget is steps, not epochs.
     "small": {
-        "autoencoder": {"lr": 3e-4, "batch_size": 128, "epochs": 1, "max_steps": 5000, "window": 24,
+        "autoencoder": {"lr": 3e-4, "batch_size": 128, "epochs": None, "max_steps": 15000, "window": 24,
                         "val_max_batches": 20, "log_every": 100, "checkpoint_every": 1000},
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "curriculum_step": 4,
                       "max_sub_epochs": 4, "sub_epoch_steps": 130, "val_max_batches": 6, "log_every": 50,
