@@ -307,7 +307,9 @@ def test_save_and_load_evaluator_round_trip(tmp_path, tiny_evaluator):
     save_evaluator(tiny_evaluator, folder, normalizer, "minilm-wordpiece-pca300:v1",
                    {"data": "corpus-v3", "epochs": 12})
 
-    loaded, loaded_normalizer, metadata = load_evaluator(folder)
+    loaded, loaded_normalizer, metadata = load_evaluator(folder, "minilm-wordpiece-pca300:v1")
+    with pytest.raises(CheckpointError, match="trained with word features"):
+        load_evaluator(folder, "glove:our_vab:0123")
 
     assert not loaded.training and loaded.config == tiny_evaluator.config
     assert metadata == {"word_features": "minilm-wordpiece-pca300:v1", "extra": {"data": "corpus-v3", "epochs": 12}}

@@ -72,10 +72,7 @@ def _load_evaluator(args: argparse.Namespace):
     if not path.is_dir():
         raise CheckpointError(f"no evaluator at {path}: train one with `seqmotion train evaluator --data "
                               f"{args.data} --out {path}` or pass --evaluator")
-    evaluator, normalizer, meta = load_evaluator(path)
-    if meta["word_features"] != words.identifier:
-        raise CheckpointError(f"the evaluator in {path} was trained with word features {meta['word_features']!r}; "
-                              f"pass the matching --word-features (now {words.identifier!r})")
+    evaluator, normalizer, _ = load_evaluator(path, words.identifier)
     return evaluator, normalizer, words
 
 

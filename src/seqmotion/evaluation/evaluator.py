@@ -413,10 +413,12 @@ def save_evaluator(evaluator: TextMotionEvaluator, folder: str | os.PathLike[str
     })
 
 
-def load_evaluator(folder: str | os.PathLike[str]) -> tuple[TextMotionEvaluator, Normalizer, dict[str, Any]]:
+def load_evaluator(folder: str | os.PathLike[str], word_features_id: str | None = None,
+                   ) -> tuple[TextMotionEvaluator, Normalizer, dict[str, Any]]:
     """Read a :func:`save_evaluator` folder -> (evaluator in eval mode, normaliser, metadata).
 
-    ``metadata`` is ``{"word_features": identifier, "extra": {...}}``.
+    ``metadata`` is ``{"word_features": identifier, "extra": {...}}``. With ``word_features_id``, an
+    evaluator trained on other word features is refused (its text embeddings would be meaningless).
     """
     root = Path(folder)
     if not root.is_dir():
@@ -430,6 +432,9 @@ def load_evaluator(folder: str | os.PathLike[str]) -> tuple[TextMotionEvaluator,
         raise CheckpointError(f"{root} is not a seqmotion evaluator folder (format {record.get('format')!r})")
     if not isinstance(record.get("word_features"), str) or not isinstance(record.get("extra"), dict):
         raise CheckpointError(f"{root / EVALUATOR_CONFIG_FILE} needs a word_features string and an extra object")
+    if word_features_id is not None and record["word_features"] != word_features_id:
+        raise CheckpointError(f"the evaluator in {root} was trained with word features {record['word_features']!r}, "
+                              f"not {word_features_id!r}; pass the matching word features (--word-features)")
     config = EvaluatorConfig.from_dict(record.get("config"))
     evaluator = TextMotionEvaluator(config)
     weights = load_weights(root / EVALUATOR_WEIGHTS_FILE)

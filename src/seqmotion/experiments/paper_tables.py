@@ -56,7 +56,6 @@ from seqmotion.training.config import (
     curriculum_stages,
     train_preset,
 )
-from seqmotion.training.datasets import crop_pair
 
 log = logging.getLogger(__name__)
 
@@ -317,13 +316,9 @@ class PaperTables:
         from seqmotion.training.datasets import load_split
 
         if self._snippets is None:
-            split = load_split(self.data, "train")
-            unit, frames = 4, 196
-            self._snippets = []
-            for a, b in split.adjacent_pairs():
-                crop_a, crop_b = crop_pair(len(split.motions[a]), len(split.motions[b]), unit, frames)
-                if crop_a.stop - crop_a.start >= unit and crop_b.stop - crop_b.start >= unit:
-                    self._snippets.append(max(crop_a.stop - crop_a.start, crop_b.stop - crop_b.start) // unit)
+            unit = 4
+            self._snippets = [max(sa.stop - sa.start, sb.stop - sb.start) // unit
+                              for _, _, sa, sb in load_split(self.data, "train").cropped_pairs(unit)]
         return self._snippets
 
     # Evaluation ----------------------------------------------------------------------------
@@ -333,6 +328,7 @@ class PaperTables:
         from seqmotion.evaluation.evaluator import load_evaluator
         from seqmotion.evaluation.protocol import EvaluatorEmbedder, ModelPairSource, Protocol, load_test_pairs
         from seqmotion.evaluation.word_features import build_word_features
+        from seqmotion.model.generator import join_texts
         from seqmotion.model.text import build_text_feature_cache
         from seqmotion.pipeline import SequentialMotionPipeline
         from seqmotion.training.datasets import training_normalizer
@@ -340,11 +336,8 @@ class PaperTables:
         results_dir = self.work / "results"
         missing = [k for k in row_keys if not (results_dir / f"{k}.json").is_file()]
         if missing:
-            evaluator, normalizer, meta = load_evaluator(self.evaluator_dir)
             words = build_word_features(self.word_features_kind, self.glove_dir)
-            if meta["word_features"] != words.identifier:
-                raise InputError(f"the evaluator in {self.evaluator_dir} was trained with word features "
-                                 f"{meta['word_features']!r}, not {words.identifier!r}")
+            evaluator, normalizer, _ = load_evaluator(self.evaluator_dir, words.identifier)
             pairs = load_test_pairs(str(self.data), min_pairs=self.budget.protocol.batch_size)
             protocol = Protocol(pairs, EvaluatorEmbedder(evaluator, normalizer, words),
                                 training_normalizer(self.data), self.budget.protocol)
@@ -358,9 +351,9 @@ class PaperTables:
                     run = Path(row.model_dir) if row.model_dir else self.run_dir(row.variant)
                     if shared_text is None:
                         # Every variant reads the same frozen text features: encode the test texts once.
-                        shared_text = build_text_feature_cache(ModelConfig.load(run / "model_config.json"))
+                        shared_text = build_text_feature_cache(ModelConfig.load(run / pretrained.MODEL_CONFIG_FILE))
                         texts = sorted({t for p in pairs for t in (p.text_a, p.text_b)} | {"start"})
-                        joined = sorted({f"{p.text_a}, {p.text_b}" for p in pairs})
+                        joined = sorted({join_texts(p.text_a, p.text_b) for p in pairs})
                         shared_text.precompute(texts, [*texts, *joined])
                     pipe = SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=shared_text)
                     source = ModelPairSource(pipe, slerp=row.slerp, joint_decoding=row.joint_decoding,

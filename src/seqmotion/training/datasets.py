@@ -106,6 +106,16 @@ class SplitData:
         """(segment k, segment k + 1) of every sequence, in order."""
         return [(seq[k], seq[k + 1]) for seq in self.sequences for k in range(len(seq) - 1)]
 
+    def cropped_pairs(self, unit_length: int = 4, max_frames: int = 196) -> list[tuple[int, int, slice, slice]]:
+        """(A, B, crop of A, crop of B) by :func:`crop_pair` for every adjacent pair whose segments
+        both hold at least one snippet; the others are left out."""
+        out = []
+        for a, b in self.adjacent_pairs():
+            length_a, length_b = self.motions[a].shape[0], self.motions[b].shape[0]
+            if length_a >= unit_length and length_b >= unit_length:
+                out.append((a, b, *crop_pair(length_a, length_b, unit_length, max_frames)))
+        return out
+
 
 def load_split(root: str | os.PathLike[str], split: str, data_format: DataFormat | None = None) -> SplitData:
     """Read ``split`` of the data folder ``root`` (format detected unless given)."""
@@ -285,16 +295,12 @@ class SegmentPairDataset(_LengthSorted):
         if data.format != "sequential":
             raise InputError("adjacent pairs need a sequential dataset; a HumanML3D folder has single segments")
         self.unit_length = unit_length
-        pairs = [(a, b) for a, b in data.adjacent_pairs()
-                 if data.motions[a].shape[0] >= unit_length and data.motions[b].shape[0] >= unit_length]
-        used = sorted({i for pair in pairs for i in pair})
+        pairs = data.cropped_pairs(unit_length, max_frames)
+        used = sorted({i for a, b, _, _ in pairs for i in (a, b)})
         position = {segment: k for k, segment in enumerate(used)}
         self.store = MotionStore.build([data.motions[i] for i in used], normalizer)
         self.texts = tuple(data.captions[i][0] for i in used)
-        crops = []
-        for a, b in pairs:
-            slice_a, slice_b = crop_pair(data.motions[a].shape[0], data.motions[b].shape[0], unit_length, max_frames)
-            crops.append((position[a], slice_a, position[b], slice_b))
+        crops = [(position[a], slice_a, position[b], slice_b) for a, b, slice_a, slice_b in pairs]
         frames = np.array([[sa.stop - sa.start, sb.stop - sb.start] for _, sa, _, sb in crops], dtype=np.int64)
         key = frames.max(axis=1) // unit_length if len(crops) else np.zeros(0, dtype=np.int64)
         order = np.argsort(key, kind="stable")

@@ -42,7 +42,6 @@ from seqmotion.training.datasets import (
     MotionStore,
     SplitData,
     check_split,
-    crop_pair,
     detect_data_format,
     load_split,
     training_normalizer,
@@ -82,21 +81,11 @@ class PairTextBatch:
         return int(self.motions.shape[0])
 
 
-def pair_crops(split: SplitData, unit_length: int = 4, max_frames: int = 196) -> list[tuple[int, int, slice, slice]]:
-    """(segment A, segment B, crop of A, crop of B) of every adjacent pair long enough to use."""
-    out = []
-    for a, b in split.adjacent_pairs():
-        crop_a, crop_b = crop_pair(len(split.motions[a]), len(split.motions[b]), unit_length, max_frames)
-        if crop_a.stop - crop_a.start >= unit_length and crop_b.stop - crop_b.start >= unit_length:
-            out.append((a, b, crop_a, crop_b))
-    return out
-
-
 class PairDataset(Dataset):
     """Adjacent pairs of a split, normalised once into a shared read-only store."""
 
     def __init__(self, split: SplitData, normalizer: Normalizer, unit_length: int = 4, max_frames: int = 196) -> None:
-        self.pairs = pair_crops(split, unit_length, max_frames)
+        self.pairs = split.cropped_pairs(unit_length, max_frames)
         if not self.pairs:
             raise DataFormatError(f"split {split.split!r} of {split.root} has no adjacent pair of segments")
         self.store = MotionStore.build(split.motions, normalizer)
