@@ -129,7 +129,7 @@ class GeneratedSegment:
     """
 
     codes: torch.Tensor
-    motion: torch.Tensor
+    motion: torch.Tensor | None  # None when generated with decode=False
     num_snippets: torch.Tensor
 
 
@@ -358,12 +358,14 @@ class SequentialMotionGenerator(nn.Module):
     def generate_segment(self, texts: Sequence[str], num_snippets: int | Sequence[int] | torch.Tensor,
                          prev_texts: Sequence[str] | None = None, prev_codes: torch.Tensor | None = None,
                          prev_lengths: torch.Tensor | None = None, tagged_texts: Sequence[str] | None = None,
-                         generator: torch.Generator | None = None, sample: bool = True) -> GeneratedSegment:
+                         generator: torch.Generator | None = None, sample: bool = True,
+                         decode: bool = True) -> GeneratedSegment:
         """Generate one segment per text (batched) after ``prev_texts`` / ``prev_codes`` (None: first segment).
 
         ``num_snippets`` is an int or one count per text (frames = 4 × count). Latents come from the
         prior with ε drawn on the CPU from ``generator`` (a CPU ``torch.Generator``), so a seed gives
-        the same motion on any device; ``sample=False`` uses the prior mean. Call ``eval()`` first:
+        the same motion on any device; ``sample=False`` uses the prior mean; ``decode=False`` leaves
+        ``motion`` None for a caller that decodes the codes itself. Call ``eval()`` first:
         in training mode the transition transformer's dropout is active.
         """
         texts = list(texts)
@@ -381,8 +383,10 @@ class SequentialMotionGenerator(nn.Module):
             noise = torch.randn(steps, batch, self.config.latent_dim, generator=generator).to(device, dtype)
         codes = self._rollout_sample(cond, start, positions, noise, steps)
         codes = codes * length_mask(counts, steps).unsqueeze(-1).to(dtype)
+        if not decode:
+            return GeneratedSegment(codes=codes, motion=None, num_snippets=counts)
         motion = self.decode(codes, counts)
-        motion = motion * length_mask(counts * self.config.unit_length, motion.shape[1]).unsqueeze(-1).to(dtype)
+        motion = motion * length_mask(counts * self.config.unit_length, motion.shape[1]).unsqueeze(-1).to(motion.dtype)
         return GeneratedSegment(codes=codes, motion=motion, num_snippets=counts)
 
     def decode(self, codes: torch.Tensor, num_snippets: torch.Tensor | None = None) -> torch.Tensor:

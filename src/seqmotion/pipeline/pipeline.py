@@ -241,6 +241,7 @@ class GenerationStream:
         with_gap = self.slerp and not first
         generated_counts = counts - 1 if with_gap else counts
         model = self.pipeline.model
+        seam = self._decodes_jointly and not first
         segment = model.generate_segment(
             texts,
             generated_counts,
@@ -248,9 +249,10 @@ class GenerationStream:
             prev_codes=self.previous_codes,
             prev_lengths=self.previous_counts,
             generator=derived_generator(self.seed, _NOISE_STREAM, self.num_segments),
+            decode=not seam,  # the seam decode below covers this segment too
         )
         motion, context_frames = segment.motion, 0
-        if self._decodes_jointly and not first:
+        if seam:
             context = self._seam_context()
             context_frames = context.shape[1] * UNIT_LENGTH
             motion = model.decode(torch.cat([context, segment.codes], dim=1),

@@ -121,11 +121,11 @@ class GenerationSession:
         held = segments[first_new - 1][len(segments[first_new - 1]) - len(self._pending):] if first_new else None
         new = [*([] if held is None else [held]), *segments[first_new:]]
         features = np.concatenate(new).astype(np.float32)
-        start = self.num_frames + len(self._pending)
+        text_start = start = self.num_frames + len(self._pending)
         for segment in segments[first_new:]:
             self._chunks.append(SegmentSpan(item.text, start, start + len(segment)))
             start += len(segment)
-        self._spans.append(SegmentSpan(item.text, self._chunks[-len(segments) + first_new].start, start))
+        self._spans.append(SegmentSpan(item.text, text_start, start))
         keep = len(features) - self._stream.provisional_frames
         self._pending = features[keep:]
         piece = self._piece(features[:keep], self.num_frames, advance=True)
