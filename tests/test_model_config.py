@@ -54,6 +54,15 @@ def test_unknown_missing_and_versioned_fields_are_reported() -> None:
         ModelConfig.from_json("{")
 
 
+def test_a_config_saved_before_fusion_previous_words_loads_without_it() -> None:
+    data = ModelConfig.preset("small").to_dict()
+    del data["fusion_previous_words"]
+    loaded = ModelConfig.from_dict(data)
+    assert loaded == ModelConfig.preset("small") and loaded.fusion_previous_words is False
+    on = dataclasses.replace(ModelConfig.preset("tiny"), fusion_previous_words=True)
+    assert ModelConfig.from_json(on.to_json()).fusion_previous_words is True
+
+
 def test_invalid_values_are_rejected() -> None:
     tiny = ModelConfig.preset("tiny")
     with pytest.raises(InputError, match="mode must be one of"):
@@ -68,6 +77,10 @@ def test_invalid_values_are_rejected() -> None:
         dataclasses.replace(ModelConfig.preset("tiny", mode="t2m_joint"), lambda_trans=0.1)
     with pytest.raises(InputError, match="unknown model preset"):
         ModelConfig.preset("huge")
+    with pytest.raises(InputError, match="fusion_previous_words needs the L2G fusion"):
+        dataclasses.replace(tiny, use_l2g=False, fusion_previous_words=True)
+    with pytest.raises(InputError, match="fusion_previous_words needs the L2G fusion"):
+        dataclasses.replace(ModelConfig.preset("tiny", mode="t2m"), fusion_previous_words=True)
     # Floats given as ints (e.g. from hand-written JSON) are accepted and stored as floats.
     assert dataclasses.replace(tiny, lambda_kl=1).lambda_kl == 1.0
 

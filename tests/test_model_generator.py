@@ -244,3 +244,53 @@ def test_bad_input_is_reported() -> None:
     bare = SequentialMotionGenerator(model.config)
     with pytest.raises(InputError, match="no frozen text features"):
         bare.generate_segment(["walk"], 3)
+
+
+# The previous text's words in the fusion memory (an extension; ModelConfig.fusion_previous_words) --
+
+
+def test_fusion_memory_holds_the_current_then_the_previous_words() -> None:
+    model = tiny_model(fusion_previous_words=True).eval()
+    cache = model.text_features
+    _, current_lengths = cache.token_features(list(TEXTS_B))
+    _, previous_lengths = cache.token_features(list(TEXTS_A))
+    memory = model.condition(TEXTS_B, TEXTS_A).memory
+    width = int(current_lengths.max()) + int(previous_lengths.max())
+    assert memory.keys.shape[:2] == memory.values.shape[:2] == memory.valid.shape == (3, width)
+    assert memory.valid.sum(dim=1).tolist() == (current_lengths + previous_lengths).tolist()
+    # The current words come first, exactly as without the extension.
+    plain = tiny_model(fusion_previous_words=False).eval()
+    plain.load_state_dict({k: v for k, v in model.state_dict().items() if k != "previous_word_marker"})
+    alone = plain.condition(TEXTS_B, TEXTS_A).memory
+    columns = alone.keys.shape[1]
+    assert torch.equal(memory.keys[:, :columns], alone.keys) and torch.equal(memory.valid[:, :columns], alone.valid)
+    # The first segment's previous text is "start": one more word in every row.
+    first = model.condition(TEXTS_A).memory
+    assert first.valid.sum(dim=1).tolist() == (previous_lengths + cache.token_features(["start"])[1]).tolist()
+
+
+def test_previous_words_are_marked_and_reach_the_generated_motion() -> None:
+    model = tiny_model(fusion_previous_words=True).eval()
+    with torch.no_grad():
+        model.previous_word_marker.normal_()
+    # The same text as current and previous: the marker alone tells the two halves apart.
+    memory = model.condition(["a man waves"], ["a man waves"]).memory
+    half = memory.keys.shape[1] // 2
+    assert not torch.allclose(memory.keys[:, :half], memory.keys[:, half:])
+    # With the sentence feature of the previous text held fixed, its words still change the output.
+    cache = model.text_features
+    left = "a man waves with the left hand"
+    cache.sentence_features([left])  # fills the cache entry that the other text will share
+    cache._sentences["a man waves with the right hand"] = cache._sentences[left]
+
+    def codes_after(previous: str) -> torch.Tensor:
+        return model.generate_segment(["now with the other hand"], 4, prev_texts=[previous],
+                                      generator=torch.Generator().manual_seed(0), decode=False).codes
+
+    assert not torch.allclose(codes_after(left), codes_after("a man waves with the right hand"))
+
+
+def test_previous_word_marker_is_trained() -> None:
+    model = tiny_model(fusion_previous_words=True)
+    _forward(model, *random_pair()).loss.backward()
+    assert model.previous_word_marker.grad is not None and model.previous_word_marker.grad.abs().sum() > 0

@@ -6,6 +6,7 @@ the fake text encoders of ``model_fakes``, one loads the real bundled MiniLM.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 from pathlib import Path
@@ -34,14 +35,15 @@ from seqmotion.pipeline.script import MAX_SEGMENTS, plan_segments, seconds_to_sn
 from seqmotion.pretrained import GENERATOR_FILE, LENGTH_FILE, MODEL_CONFIG_FILE, save_normalizer
 from seqmotion.representation import Normalizer, features_to_joints, layout
 from seqmotion.rotations import cont6d_to_quat, qinv, qrot, quat_to_cont6d
-from seqmotion.training.checkpoint import save_weights
+from seqmotion.training.checkpoint import load_weights, save_weights
 
 TEXTS = ("a person walks forward", "he sits down on a chair", "then waves with the left hand")
 
 
-def write_model_folder(folder: Path, preset: str = "tiny", with_length: bool = True, seed: int = 0) -> Path:
+def write_model_folder(folder: Path, preset: str = "tiny", with_length: bool = True, seed: int = 0,
+                       fusion_previous_words: bool = False) -> Path:
     """A model folder with randomly initialised weights and a unit normaliser."""
-    config = ModelConfig.preset(preset)
+    config = dataclasses.replace(ModelConfig.preset(preset), fusion_previous_words=fusion_previous_words)
     folder.mkdir(parents=True, exist_ok=True)
     config.save(folder / MODEL_CONFIG_FILE)
     torch.manual_seed(seed)
@@ -479,6 +481,23 @@ def test_bf16_rollout_keeps_the_decoder_in_float32(model_dir, pipe) -> None:
     error = np.abs(result.features - reference.features).mean() / np.abs(reference.features).mean()
     assert 0 < error < 0.05
     session = fast.session(seed=0)  # joint decoding of bf16 codes, streamed
+    said = [session.say(text, seconds).features for text, seconds in zip(TEXTS, [4, 3, 2], strict=True)]
+    np.testing.assert_array_equal(np.concatenate([*said, session.pending().features]), result.features)
+
+
+@pytest.mark.parametrize("quantize", [None, "int8", "bf16"])
+def test_a_model_reading_the_previous_words_streams_at_every_precision(tmp_path, quantize) -> None:
+    folder = write_model_folder(tmp_path / "extended", fusion_previous_words=True)
+    config = ModelConfig.load(folder / MODEL_CONFIG_FILE)
+    # A trained marker is not zero (it starts at zero): check a non-zero one at every precision.
+    weights = load_weights(folder / GENERATOR_FILE)
+    weights["previous_word_marker"] = torch.randn_like(weights["previous_word_marker"])
+    save_weights(folder / GENERATOR_FILE, weights)
+    pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu", quantize=quantize,
+                                                    text_features=fake_cache(config))
+    result = pipe(list(TEXTS), [4, 3, 2], seed=0)
+    assert result.features.shape == (180, 263) and np.isfinite(result.features).all()
+    session = pipe.session(seed=0)
     said = [session.say(text, seconds).features for text, seconds in zip(TEXTS, [4, 3, 2], strict=True)]
     np.testing.assert_array_equal(np.concatenate([*said, session.pending().features]), result.features)
 

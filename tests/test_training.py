@@ -303,6 +303,27 @@ def test_curriculum_caps_come_from_the_training_preset() -> None:
     assert curriculum.stages[0] == 10 and curriculum.stages[-1] == 49 and len(curriculum.stages) == 40
     capped = LengthCurriculum.from_configs(TINY, tiny_generator_config(max_sub_epochs=2, curriculum_step=20))
     assert capped.max_sub_epochs == 2 and capped.stages == (10, 30, 49)
+    small = LengthCurriculum.from_configs(ModelConfig.preset("small"), train_preset("generator", "small"))
+    assert [small.sub_epoch_cap(i) for i in range(len(small.stages))] == [4] * 10 + [10]
+
+
+def test_the_last_stage_can_run_longer_but_still_stops_early() -> None:
+    curriculum = LengthCurriculum(stages=(10, 11), max_sub_epochs=2, patience=3, rise_tolerance=0.1,
+                                  final_max_sub_epochs=4)
+    assert run_rule(curriculum, [1.0, 0.9, 0.8, 0.7, 0.6, 0.5]) == [(0, 1), (1, 0), (1, 1), (1, 2), (1, 3), (1, 0)]
+    state = CurriculumState()
+    for loss in [1.0, 0.9, 0.8, 0.7, 0.6, 0.5]:
+        state = state.after_validation(curriculum, loss)
+    assert state.finished
+    # The rise rule still ends the long last stage at once.
+    assert run_rule(curriculum, [1.0, 0.9, 0.5, 0.7])[-1] == (1, 0)
+
+
+def test_a_generator_training_config_saved_before_final_stage_sub_epochs_loads() -> None:
+    data = train_preset("generator", "small").to_dict()
+    del data["final_stage_sub_epochs"]
+    loaded = StageTrainConfig.from_dict(data)
+    assert loaded.final_stage_sub_epochs is None and loaded.max_sub_epochs == 4
 
 
 # The stages --------------------------------------------------------------------------------
@@ -502,6 +523,9 @@ def test_text_requests_depend_on_the_mode() -> None:
     assert text_feature_requests(TINY, pairs) == (["start", "walk"], ["sit", "walk"])
     assert text_feature_requests(ModelConfig.preset("tiny", "t2m"), pairs) == ([], ["sit", "walk"])
     assert text_feature_requests(ModelConfig.preset("tiny", "t2m_joint"), pairs) == ([], ["walk, sit"])
+    # The previous text's words: "start" (the first segment) and A, untagged.
+    extended = dataclasses.replace(dataclasses.replace(TINY, local_text_encoder="glove"), fusion_previous_words=True)
+    assert text_feature_requests(extended, pairs) == (["start", "walk"], ["sit/VERB", "start", "walk", "walk/VERB"])
 
 
 _DDP_SCRIPT = """
@@ -575,6 +599,12 @@ def test_cli_trains_the_autoencoder_and_records_the_command(small_data: Path, tm
     assert record["command"].startswith("seqmotion train autoencoder --data ") and "--max-steps 4" in record["command"]
     assert ModelConfig.load(run / "model_config.json") == TINY
 
+    extended = tmp_path / "extended"
+    code, _, _ = run_cli(["train", "autoencoder", "--data", str(small_data), "--preset", "tiny", "--out", str(extended),
+                          "--max-steps", "2", "--device", "cpu", "--fusion-previous-words"], capsys)
+    assert code == 0 and ModelConfig.load(extended / "model_config.json").fusion_previous_words
+    assert load_json(extended / "train_autoencoder.json")["command"].endswith("--fusion-previous-words")
+
 
 def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path: Path,
                                         capsys: pytest.CaptureFixture[str]) -> None:
@@ -609,6 +639,12 @@ def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path
     code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g"), "--mode", "t2m_joint",
                             "--lambda-trans", "0.5"], capsys)
     assert_one_line_error(code, err, "lambda_trans")
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g2"), "--no-l2g",
+                            "--fusion-previous-words"], capsys)
+    assert_one_line_error(code, err, "--fusion-previous-words needs the L2G fusion")
+    code, _, err = run_cli(["train", "evaluator", "--data", str(small_data), "--preset", "tiny",
+                            "--out", str(tmp_path / "g3"), "--fusion-previous-words"], capsys)
+    assert_one_line_error(code, err, "only apply to the model stages")
     if not torch.cuda.is_available():
         code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "h"), "--device", "cuda"],
                                capsys)

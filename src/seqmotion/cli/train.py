@@ -85,6 +85,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           help="weight of the transition loss (default 0.1)")
     ablation.add_argument("--no-curriculum", action="store_true",
                           help="train the generator on all lengths from the start (no segmented training)")
+    extension = parser.add_argument_group("extensions (not in the paper)")
+    extension.add_argument("--fusion-previous-words", action="store_true",
+                           help="the L2G attention also reads the previous text's words (the shipped default "
+                                "is trained with it; see docs/training.md)")
     add_word_features(parser)
     parser.set_defaults(func=run)
 
@@ -95,7 +99,8 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--no-transition", args.no_transition),
                                    ("--trans-tokens", args.trans_tokens is not None),
                                    ("--lambda-trans", args.lambda_trans is not None),
-                                   ("--no-curriculum", args.no_curriculum)) if on]
+                                   ("--no-curriculum", args.no_curriculum),
+                                   ("--fusion-previous-words", args.fusion_previous_words)) if on]
     if given:
         raise InputError(f"{', '.join(given)} only apply to the model stages, not to 'evaluator'")
     if args.preset not in PRESET_NAMES:
@@ -122,6 +127,10 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["lambda_trans"] = args.lambda_trans
     if args.no_curriculum:
         changes["curriculum"] = False
+    if args.fusion_previous_words:
+        if args.mode != "st2m" or args.no_l2g:
+            raise InputError("--fusion-previous-words needs the L2G fusion (--mode st2m without --no-l2g)")
+        changes["fusion_previous_words"] = True
     return dataclasses.replace(config, **changes)
 
 
@@ -151,7 +160,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
         if value is not None:
             command += [flag, str(value)]
     for flag, on in (("--no-l2g", args.no_l2g), ("--no-transition", args.no_transition),
-                     ("--no-curriculum", args.no_curriculum)):
+                     ("--no-curriculum", args.no_curriculum), ("--fusion-previous-words", args.fusion_previous_words)):
         if on:
             command.append(flag)
     return command

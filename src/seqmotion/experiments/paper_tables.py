@@ -219,8 +219,8 @@ def generator_train_config(budget: Budget, model_config: ModelConfig,
                                  sub_epoch_steps)
     stages = len(curriculum_stages(model_config, step)) if model_config.curriculum else 1
     return dataclasses.replace(preset, curriculum_step=step, sub_epoch_steps=sub_epoch_steps,
-                               max_sub_epochs=math.ceil(total / (sub_epoch_steps * stages)), max_steps=total,
-                               epochs=None)
+                               max_sub_epochs=math.ceil(total / (sub_epoch_steps * stages)),
+                               final_stage_sub_epochs=None, max_steps=total, epochs=None)
 
 
 class PaperTables:

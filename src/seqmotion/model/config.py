@@ -76,6 +76,11 @@ class ModelConfig:
     # Local-to-global semantic fusion (Eq. 1-2).
     use_l2g: bool = True
     att_dim: int = 512
+    # Not in the paper: the attention also reads the previous text's words (marked by a learned
+    # embedding), so a referential text ("now with the other hand") can look up what the previous
+    # one named. The paper gives the previous text only as one sentence feature G_pre, in which
+    # "... the left hand" and "... the right hand" differ little; see docs/training.md.
+    fusion_previous_words: bool = False
 
     # Temporal VAE.
     hidden_dim: int = 1024
@@ -148,6 +153,8 @@ class ModelConfig:
                 f"mode {self.mode!r} is a T2M baseline without L2G fusion or transition module: set "
                 "use_l2g=False and use_transition_module=False (ModelConfig.preset(name, mode) does this)"
             )
+        if self.fusion_previous_words and not self.uses_previous_text:
+            raise InputError("fusion_previous_words needs the L2G fusion (mode 'st2m' with use_l2g=True)")
         if self.mode == "t2m_joint" and self.lambda_trans > 0:
             raise InputError("mode 't2m_joint' generates both texts as one motion, so lambda_trans must be 0")
 
@@ -239,6 +246,9 @@ class ModelConfig:
                 f"model config version {version!r} is not supported by this seqmotion (expected {CONFIG_VERSION}); "
                 "retrain or use the matching seqmotion release"
             )
+        # Fields added after a version was released load with the value that reproduces the
+        # older models, so their checkpoints keep working without a version bump.
+        data = {**_ADDED_FIELD_DEFAULTS, **data}
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - names)
         missing = sorted(names - set(data))
@@ -275,6 +285,8 @@ class ModelConfig:
 
 
 _FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)
+
+_ADDED_FIELD_DEFAULTS: dict[str, Any] = {"fusion_previous_words": False}
 
 
 def _check_field_types(config: ModelConfig) -> None:

@@ -18,6 +18,9 @@ Three deliberate changes from the official code:
 * Keys and values depend only on the text, so :meth:`SemanticFusion.precompute` computes them
   once per segment (already scaled by 1/sqrt(d_sem)) and every step only projects its query;
   the official code recomputes K and V at every 4-frame step.
+
+With ``ModelConfig.fusion_previous_words`` (not in the paper) the memory also holds the previous
+text's words, after the current ones; the generator marks them with a learned embedding.
 """
 
 from __future__ import annotations
@@ -38,6 +41,14 @@ class FusionMemory:
     keys: torch.Tensor  # (B, L, d_sem), already divided by sqrt(d_sem)
     values: torch.Tensor  # (B, L, d_sem)
     valid: torch.Tensor  # (B, L) bool, True at real tokens
+
+    def followed_by(self, other: FusionMemory) -> FusionMemory:
+        """One memory over this one's tokens and then ``other``'s (same batch), masks kept."""
+        return FusionMemory(
+            keys=torch.cat([self.keys, other.keys], dim=1),
+            values=torch.cat([self.values, other.values], dim=1),
+            valid=torch.cat([self.valid, other.valid], dim=1),
+        )
 
 
 class SemanticFusion(nn.Module):

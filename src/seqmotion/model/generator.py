@@ -152,6 +152,10 @@ class SequentialMotionGenerator(nn.Module):
         else:
             self.current_text_projection = GlobalTextProjection(config.word_feature_dim, config.hidden_dim)
         self.fusion = SemanticFusion(config.hidden_dim, config.word_feature_dim, config.att_dim)
+        if config.fusion_previous_words:
+            # Added to the previous text's word features so the attention can tell them from the
+            # current text's (same BiGRU for both).
+            self.previous_word_marker = nn.Parameter(torch.zeros(config.word_feature_dim))
         self.vae = TemporalVAE(config)
         self.transition: TransitionReasoner | None = None
         if config.start_code_source == "transition":
@@ -218,12 +222,19 @@ class SequentialMotionGenerator(nn.Module):
         device, dtype = self._device_dtype()
         tokens, token_lengths = cache.token_features(local)
         words, summary = self.local_text(tokens.to(device, dtype), token_lengths)
+        memory = self.fusion.precompute(words, token_lengths)
         if cfg.uses_previous_text:
             previous = list(prev_texts) if prev_texts is not None else [START_TEXT] * len(texts)
             global_feature = self.previous_text_projection(cache.sentence_features(previous).to(device, dtype))
+            if cfg.fusion_previous_words:
+                # Previous texts are read untagged (the glove reader gives untagged words POS OTHER).
+                prev_tokens, prev_lengths = cache.token_features(previous)
+                prev_words, _ = self.local_text(prev_tokens.to(device, dtype), prev_lengths)
+                memory = memory.followed_by(
+                    self.fusion.precompute(prev_words + self.previous_word_marker.to(prev_words.dtype), prev_lengths))
         else:
             global_feature = self.current_text_projection(summary)
-        return TextConditioning(global_feature, self.fusion.precompute(words, token_lengths))
+        return TextConditioning(global_feature, memory)
 
     def start_codes(self, batch_size: int, prev_codes: torch.Tensor | None = None,
                     prev_lengths: torch.Tensor | None = None) -> torch.Tensor:

@@ -92,6 +92,8 @@ class StageTrainConfig:
             raise CheckpointError(f"training config has an unknown stage {stage!r}")
         target = _CLASS_OF_STAGE[stage]
         fields = {k: v for k, v in data.items() if k not in ("version", "stage")}
+        # Fields added after the version was released take the value older runs trained with.
+        fields = {**_ADDED_FIELD_DEFAULTS.get(stage, {}), **fields}
         names = {f.name for f in dataclasses.fields(target)}
         if set(fields) != names:
             raise CheckpointError(
@@ -122,8 +124,10 @@ class GeneratorTrainConfig(StageTrainConfig):
 
     ``curriculum_step``: snippets the length limit grows by per stage (ST2M: 1; the last stage
     is always the full 49). ``max_sub_epochs``: cap on sub-epochs per stage, None = the model
-    config's ``curriculum_max_sub_epochs``. ``sub_epoch_steps``: cap on batches per sub-epoch,
-    None = a full pass over the stage's subset.
+    config's ``curriculum_max_sub_epochs``. ``final_stage_sub_epochs``: the same cap for the last,
+    full-length stage (the lengths generation uses), None = ``max_sub_epochs``; the early-stop
+    rule still applies. ``sub_epoch_steps``: cap on batches per sub-epoch, None = a full pass over
+    the stage's subset.
     """
 
     lr: float = 2e-4
@@ -132,6 +136,7 @@ class GeneratorTrainConfig(StageTrainConfig):
     epochs: int | None = None
     curriculum_step: int = 1
     max_sub_epochs: int | None = None
+    final_stage_sub_epochs: int | None = None
     sub_epoch_steps: int | None = None
 
     def __post_init__(self) -> None:
@@ -140,7 +145,7 @@ class GeneratorTrainConfig(StageTrainConfig):
             raise InputError(f"decoder_lr_scale must be >= 0, got {self.decoder_lr_scale}")
         if self.curriculum_step < 1:
             raise InputError(f"curriculum_step must be >= 1, got {self.curriculum_step}")
-        for name in ("max_sub_epochs", "sub_epoch_steps"):
+        for name in ("max_sub_epochs", "final_stage_sub_epochs", "sub_epoch_steps"):
             value = getattr(self, name)
             if value is not None and value < 1:
                 raise InputError(f"{name} must be >= 1 or None, got {value}")
@@ -181,6 +186,7 @@ _CLASS_OF_STAGE: dict[str, type[StageTrainConfig]] = {
     "evaluator": EvaluatorTrainConfig,
 }
 _STAGE_OF_CLASS = {cls: stage for stage, cls in _CLASS_OF_STAGE.items()}
+_ADDED_FIELD_DEFAULTS: dict[str, dict[str, Any]] = {"generator": {"final_stage_sub_epochs": None}}
 
 
 def train_preset(stage: str, name: str) -> StageTrainConfig:
@@ -215,15 +221,16 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # About 90 minutes for all three stages on 2 CPU cores and the built-in corpus, measured on
     # its 17,000 segments (docs/training.md): autoencoder 15,000 steps at ~0.05-0.09 s (21 min;
     # 1,000 steps left the feet jittering, 5,000 still doubled the reconstruction error);
-    # generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4 sub-epochs of at
-    # most 130 steps at 0.5-1 s (67 min); length 20 epochs of ~210 steps at ~0.03 s (2 min).
+    # generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4 sub-epochs (10 for
+    # the full-length stage, which transition fluency depends on) of at most 130 steps at 0.5-1 s
+    # (about 80 min); length 20 epochs of ~210 steps at ~0.03 s (2 min).
     # lr is raised over the paper's where the budget is steps, not epochs.
     "small": {
         "autoencoder": {"lr": 3e-4, "batch_size": 128, "epochs": None, "max_steps": 15000, "window": 24,
                         "val_max_batches": 20, "log_every": 100, "checkpoint_every": 1000},
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "curriculum_step": 4,
-                      "max_sub_epochs": 4, "sub_epoch_steps": 130, "val_max_batches": 6, "log_every": 50,
-                      "checkpoint_every": 200},
+                      "max_sub_epochs": 4, "final_stage_sub_epochs": 10, "sub_epoch_steps": 130,
+                      "val_max_batches": 6, "log_every": 50, "checkpoint_every": 200},
         "length": {"lr": 1e-3, "batch_size": 64, "epochs": 20, "grad_clip": 0.5, "val_max_batches": 20,
                    "log_every": 100, "checkpoint_every": 1000},
         "evaluator": {"lr": 3e-4, "batch_size": 32, "epochs": 8, "val_max_batches": 20, "log_every": 50,

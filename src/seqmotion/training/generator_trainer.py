@@ -86,6 +86,13 @@ class LengthCurriculum:
     max_sub_epochs: int
     patience: int
     rise_tolerance: float
+    final_max_sub_epochs: int | None = None  # the last stage's cap; None = max_sub_epochs
+
+    def sub_epoch_cap(self, stage_index: int) -> int:
+        """Most sub-epochs stage ``stage_index`` may run."""
+        if stage_index == len(self.stages) - 1 and self.final_max_sub_epochs is not None:
+            return self.final_max_sub_epochs
+        return self.max_sub_epochs
 
     @classmethod
     def from_configs(cls, model_config: ModelConfig, train_config: GeneratorTrainConfig) -> LengthCurriculum:
@@ -93,9 +100,11 @@ class LengthCurriculum:
         max_sub_epochs = model_config.curriculum_max_sub_epochs
         if train_config.max_sub_epochs is not None:
             max_sub_epochs = min(max_sub_epochs, train_config.max_sub_epochs)
+        final = train_config.final_stage_sub_epochs
         return cls(stages=curriculum_stages(model_config, train_config.curriculum_step),
                    max_sub_epochs=max_sub_epochs, patience=model_config.curriculum_patience,
-                   rise_tolerance=model_config.curriculum_rise_tolerance)
+                   rise_tolerance=model_config.curriculum_rise_tolerance,
+                   final_max_sub_epochs=None if final is None else min(final, model_config.curriculum_max_sub_epochs))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,8 +124,8 @@ class CurriculumState:
     def after_validation(self, curriculum: LengthCurriculum, val_loss: float) -> CurriculumState:
         """The state after a sub-epoch whose validation loss was ``val_loss``.
 
-        The stage ends after ``max_sub_epochs`` sub-epochs, after ``patience`` sub-epochs in a
-        row without a new minimum, or when the loss is ``rise_tolerance`` or more above the
+        The stage ends after its cap of sub-epochs (:meth:`LengthCurriculum.sub_epoch_cap`), after
+        ``patience`` sub-epochs in a row without a new minimum, or when the loss is ``rise_tolerance`` or more above the
         stage's minimum; the next stage starts with a fresh minimum.
         """
         if self.finished:
@@ -126,7 +135,7 @@ class CurriculumState:
             best, since_best = val_loss, 0
         else:
             best, since_best = self.best_loss, self.epochs_since_best + 1
-        stop = (sub_epochs >= curriculum.max_sub_epochs or since_best >= curriculum.patience
+        stop = (sub_epochs >= curriculum.sub_epoch_cap(self.stage_index) or since_best >= curriculum.patience
                 or val_loss - best >= curriculum.rise_tolerance)
         if stop:
             return self.next_stage(curriculum)
@@ -168,7 +177,8 @@ def text_feature_requests(config: ModelConfig, pairs: Iterable[tuple[SegmentText
 
     Sentence features: "start" and every A text (B's previous text) when the previous text
     initialises the hidden states. Token features: what the local encoder reads, i.e. the A
-    and B texts (tagged for GloVe), or the joined "A, B" text in ``t2m_joint`` mode.
+    and B texts (tagged for GloVe), or the joined "A, B" text in ``t2m_joint`` mode; with
+    ``fusion_previous_words`` also "start" and the A texts untagged (B's previous words).
     """
     tagged = config.local_text_encoder == "glove"
     sentences: set[str] = set()
@@ -180,8 +190,12 @@ def text_feature_requests(config: ModelConfig, pairs: Iterable[tuple[SegmentText
             tokens.update((a.tagged, b.tagged) if tagged else (a.text, b.text))
         if config.uses_previous_text:
             sentences.add(a.text)
+        if config.fusion_previous_words:
+            tokens.add(a.text)  # B's previous text, read untagged
     if config.uses_previous_text:
         sentences.add(START_TEXT)
+    if config.fusion_previous_words:
+        tokens.add(START_TEXT)
     return sorted(sentences), sorted(tokens)
 
 
