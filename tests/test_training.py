@@ -26,6 +26,7 @@ from seqmotion.data import (
     write_sequential_sample,
     write_split,
 )
+from seqmotion.errors import InputError
 from seqmotion.model import FrozenTextFeatureCache, ModelConfig, MotionAutoencoder, SequentialMotionGenerator
 from seqmotion.pretrained import load_normalizer
 from seqmotion.representation import compute_mean_std
@@ -172,6 +173,28 @@ def test_pair_dataset_crops_normalises_and_sorts_by_longer_segment(small_data: P
     assert second.motion.shape[0] == raw_b.shape[0] - raw_b.shape[0] % 4
     for original, now in zip(before, data.motions, strict=True):
         np.testing.assert_array_equal(original, now)  # the loaded arrays are untouched
+
+
+def test_other_side_pairs_can_be_repeated(corpus: Path, small_data: Path) -> None:
+    data = load_split(corpus, "train")
+    assert data.has_labels and len(data.references) == len(data.motions)
+    normalizer = training_normalizer(corpus)
+    flips = [(a, b) for a, b, _, _ in data.cropped_pairs() if data.references[b] == "other_hand"]
+    assert flips  # the tiny corpus has a few
+    plain = SegmentPairDataset(data, normalizer)
+    repeated = SegmentPairDataset(data, normalizer, other_side_repeats=3)
+    assert len(repeated) == len(plain) + 2 * len(flips)
+    assert list(repeated.snippets) == sorted(repeated.snippets)
+    texts = {(data.captions[a][0], data.captions[b][0]) for a, b in flips}
+    counts = {pair: repeated.all_texts().count(pair) for pair in texts}
+    assert all(count == 3 * plain.all_texts().count(pair) for pair, count in counts.items())
+    with pytest.raises(InputError, match=">= 1"):
+        SegmentPairDataset(data, normalizer, other_side_repeats=0)
+    # Data without the built-in corpus's labels cannot say which pairs flip sides.
+    unlabelled = load_split(small_data, "train")
+    assert not unlabelled.has_labels
+    with pytest.raises(InputError, match="labels"):
+        SegmentPairDataset(unlabelled, training_normalizer(small_data), other_side_repeats=2)
 
 
 def test_normaliser_divides_root_and_contact_std_once(small_data: Path) -> None:
@@ -321,9 +344,11 @@ def test_the_last_stage_can_run_longer_but_still_stops_early() -> None:
 
 def test_a_generator_training_config_saved_before_final_stage_sub_epochs_loads() -> None:
     data = train_preset("generator", "small").to_dict()
-    del data["final_stage_sub_epochs"]
+    del data["final_stage_sub_epochs"], data["other_side_repeats"]
     loaded = StageTrainConfig.from_dict(data)
-    assert loaded.final_stage_sub_epochs is None and loaded.max_sub_epochs == 4
+    assert loaded.final_stage_sub_epochs is None and loaded.max_sub_epochs == 4 and loaded.other_side_repeats == 1
+    with pytest.raises(InputError, match="other_side_repeats"):
+        GeneratorTrainConfig(other_side_repeats=0)
 
 
 # The stages --------------------------------------------------------------------------------
@@ -354,6 +379,21 @@ def test_three_stages_write_the_model_folder(corpus: Path, tmp_path: Path) -> No
     assert record["steps"] == generator.steps and record["train_config"]["stage"] == "generator"
     assert record["data"]["format"] == "sequential" and record["data"]["curriculum_stages"][-1] == 49
     assert np.isfinite(generator.metrics["val_loss"])
+
+
+def test_generator_trains_with_repeated_other_side_pairs(corpus: Path, small_data: Path, trained_autoencoder: Path,
+                                                        tmp_path: Path) -> None:
+    run = tmp_path / "model"
+    train_autoencoder(corpus, run, TINY, train_preset("autoencoder", "tiny"))
+    config = tiny_generator_config(epochs=1, other_side_repeats=2)
+    train_generator(corpus, run, TINY, config, text_features=fake_cache(TINY))
+    record = load_json(run / "train_generator.json")
+    plain = SegmentPairDataset(load_split(corpus, "train"), training_normalizer(corpus))
+    assert record["train_config"]["other_side_repeats"] == 2
+    assert record["data"]["train_items"] == len(plain) + 3  # the tiny corpus's 3 "other hand" pairs, twice
+    with pytest.raises(InputError, match="labels"):
+        train_generator(small_data, fresh_folder(trained_autoencoder, tmp_path / "unlabelled"), TINY, config,
+                        text_features=fake_cache(TINY))
 
 
 def test_t2m_baseline_trains_on_the_humanml3d_layout(corpus: Path, tmp_path: Path) -> None:
@@ -645,6 +685,9 @@ def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path
     code, _, err = run_cli(["train", "evaluator", "--data", str(small_data), "--preset", "tiny",
                             "--out", str(tmp_path / "g3"), "--fusion-previous-words"], capsys)
     assert_one_line_error(code, err, "only apply to the model stages")
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g4"),
+                            "--repeat-other-side", "2"], capsys)
+    assert_one_line_error(code, err, "only applies to the generator stage")
     if not torch.cuda.is_available():
         code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "h"), "--device", "cuda"],
                                capsys)

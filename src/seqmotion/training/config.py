@@ -127,7 +127,8 @@ class GeneratorTrainConfig(StageTrainConfig):
     config's ``curriculum_max_sub_epochs``. ``final_stage_sub_epochs``: the same cap for the last,
     full-length stage (the lengths generation uses), None = ``max_sub_epochs``; the early-stop
     rule still applies. ``sub_epoch_steps``: cap on batches per sub-epoch, None = a full pass over
-    the stage's subset.
+    the stage's subset. ``other_side_repeats``: how many times each training pair whose second
+    text means "the other side" of the first is listed (built-in corpus labels; 1 = as is).
     """
 
     lr: float = 2e-4
@@ -138,6 +139,7 @@ class GeneratorTrainConfig(StageTrainConfig):
     max_sub_epochs: int | None = None
     final_stage_sub_epochs: int | None = None
     sub_epoch_steps: int | None = None
+    other_side_repeats: int = 1
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -145,6 +147,8 @@ class GeneratorTrainConfig(StageTrainConfig):
             raise InputError(f"decoder_lr_scale must be >= 0, got {self.decoder_lr_scale}")
         if self.curriculum_step < 1:
             raise InputError(f"curriculum_step must be >= 1, got {self.curriculum_step}")
+        if self.other_side_repeats < 1:
+            raise InputError(f"other_side_repeats must be >= 1, got {self.other_side_repeats}")
         for name in ("max_sub_epochs", "final_stage_sub_epochs", "sub_epoch_steps"):
             value = getattr(self, name)
             if value is not None and value < 1:
@@ -186,7 +190,9 @@ _CLASS_OF_STAGE: dict[str, type[StageTrainConfig]] = {
     "evaluator": EvaluatorTrainConfig,
 }
 _STAGE_OF_CLASS = {cls: stage for stage, cls in _CLASS_OF_STAGE.items()}
-_ADDED_FIELD_DEFAULTS: dict[str, dict[str, Any]] = {"generator": {"final_stage_sub_epochs": None}}
+_ADDED_FIELD_DEFAULTS: dict[str, dict[str, Any]] = {
+    "generator": {"final_stage_sub_epochs": None, "other_side_repeats": 1},
+}
 
 
 def train_preset(stage: str, name: str) -> StageTrainConfig:

@@ -36,6 +36,7 @@ from seqmotion.data.humanml3d import FEATURE_DIR, TEXT_DIR
 from seqmotion.errors import DataFormatError, InputError
 from seqmotion.model.generator import SegmentBatch
 from seqmotion.representation import Normalizer, feature_weighted_std
+from seqmotion.synth.labels import Reference
 
 log = logging.getLogger(__name__)
 
@@ -43,6 +44,8 @@ DataFormat = Literal["sequential", "humanml3d"]
 
 # T2M's feature weighting (SPECS §1.5): root and contact std divided by 5, once.
 FEAT_BIAS = 5.0
+# The built-in corpus's label of a text that names no side and means the previous one's opposite.
+OTHER_SIDE_REFERENCE = Reference.OTHER_HAND.value
 
 
 # Reading a data folder ---------------------------------------------------------------------
@@ -92,7 +95,9 @@ class SplitData:
     ``motions[i]`` is the raw (T_i, 263) features of segment / clip i, ``captions[i]`` its
     captions (one per segment in the sequential layout, one or more per HumanML3D clip), and
     ``sequences`` lists, in order, the segments that follow each other (one-element
-    sequences in the HumanML3D layout).
+    sequences in the HumanML3D layout). ``references[i]`` is the built-in corpus's label of
+    which earlier text segment i refers to ("other_hand", "again", ...; None for none, or for
+    data without labels).
     """
 
     root: Path
@@ -101,6 +106,12 @@ class SplitData:
     motions: tuple[np.ndarray, ...]
     captions: tuple[tuple[SegmentText, ...], ...]
     sequences: tuple[tuple[int, ...], ...]
+    references: tuple[str | None, ...] = ()
+
+    @property
+    def has_labels(self) -> bool:
+        """True when the data carries the built-in corpus's structured segment labels."""
+        return bool(self.references)
 
     def adjacent_pairs(self) -> list[tuple[int, int]]:
         """(segment k, segment k + 1) of every sequence, in order."""
@@ -133,16 +144,22 @@ def load_split(root: str | os.PathLike[str], split: str, data_format: DataFormat
         motions_list: list[np.ndarray] = []
         captions_list: list[tuple[SegmentText, ...]] = []
         sequences_list: list[tuple[int, ...]] = []
+        references_list: list[str | None] = []
+        labelled = True
         for sample in samples:
             first = len(motions_list)
             for segment in sample.segments:
                 motions_list.append(segment.features)
                 captions_list.append((SegmentText.from_caption(segment.caption),))
+                labelled = labelled and segment.label is not None
+                references_list.append(None if segment.label is None else segment.label.get("reference"))
             sequences_list.append(tuple(range(first, len(motions_list))))
         motions, captions, sequences = tuple(motions_list), tuple(captions_list), tuple(sequences_list)
+        references = tuple(references_list) if labelled else ()
     if not motions:
         raise DataFormatError(f"split {split!r} of {base} holds no usable motion")
-    return SplitData(root=base, format=fmt, split=split, motions=motions, captions=captions, sequences=sequences)
+    return SplitData(root=base, format=fmt, split=split, motions=motions, captions=captions, sequences=sequences,
+                     references=references if fmt != "humanml3d" else ())
 
 
 def training_normalizer(root: str | os.PathLike[str], feat_bias: float = FEAT_BIAS) -> Normalizer:
@@ -287,15 +304,27 @@ class SegmentPairDataset(_LengthSorted):
     """Adjacent segments (A, B) of a sequential split, cropped by :func:`crop_pair`, normalised.
 
     Sorted by max(len A, len B) in snippets, ascending and stable, as ST2M sorts its pairs.
-    Pairs with a segment shorter than one snippet are left out.
+    Pairs with a segment shorter than one snippet are left out. ``other_side_repeats`` > 1 lists
+    each pair whose B refers to the other side of A ("now with the other hand", from the
+    built-in corpus's labels) that many times, so the rare side flip is seen more often.
     """
 
     def __init__(self, data: SplitData, normalizer: Normalizer, unit_length: int = 4,
-                 max_frames: int = 196) -> None:
+                 max_frames: int = 196, other_side_repeats: int = 1) -> None:
         if data.format != "sequential":
             raise InputError("adjacent pairs need a sequential dataset; a HumanML3D folder has single segments")
+        if other_side_repeats < 1:
+            raise InputError(f"other_side_repeats must be >= 1, got {other_side_repeats}")
+        if other_side_repeats > 1 and not data.has_labels:
+            raise InputError(
+                f"repeating the 'other hand' pairs needs the built-in corpus's segment labels, which {data.root} "
+                "lacks; train without --repeat-other-side"
+            )
         self.unit_length = unit_length
         pairs = data.cropped_pairs(unit_length, max_frames)
+        if other_side_repeats > 1:
+            pairs = [pair for pair in pairs
+                     for _ in range(other_side_repeats if data.references[pair[1]] == OTHER_SIDE_REFERENCE else 1)]
         used = sorted({i for a, b, _, _ in pairs for i in (a, b)})
         position = {segment: k for k, segment in enumerate(used)}
         self.store = MotionStore.build([data.motions[i] for i in used], normalizer)

@@ -238,7 +238,8 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
             f"--out {run} ...)"
         )
     normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
-    train_set, val_set, collate, text_pairs = _generator_data(data_root, data_format, normalizer, model_config)
+    train_set, val_set, collate, text_pairs = _generator_data(data_root, data_format, normalizer, model_config,
+                                                               train_config.other_side_repeats)
     data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
                  "train_items": len(train_set), "val_items": len(val_set)}
     sentences, tokens = text_feature_requests(model_config, text_pairs)
@@ -294,13 +295,23 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
 
 
 def _generator_data(data_root: str | os.PathLike[str], data_format: DataFormat, normalizer: Normalizer,
-                    config: ModelConfig) -> tuple[PairDatasetLike, PairDatasetLike, Callable[[list], PairBatch],
-                                                  list[tuple[SegmentText, SegmentText]]]:
+                    config: ModelConfig, other_side_repeats: int = 1,
+                    ) -> tuple[PairDatasetLike, PairDatasetLike, Callable[[list], PairBatch],
+                               list[tuple[SegmentText, SegmentText]]]:
     """Train / val datasets of the layout, their collate function and every (A, B) caption pair."""
     dataset_class = SegmentPairDataset if data_format == "sequential" else SingleSegmentDataset
+    def build(split: str) -> PairDatasetLike:
+        data = load_split(data_root, split, data_format)
+        if dataset_class is SingleSegmentDataset:
+            if other_side_repeats > 1:
+                raise InputError("--repeat-other-side needs sequential pairs with the built-in corpus's labels")
+            return SingleSegmentDataset(data, normalizer, config.unit_length, config.max_segment_frames)
+        # Validation keeps the data's own mix, so its loss stays comparable across runs.
+        return SegmentPairDataset(data, normalizer, config.unit_length, config.max_segment_frames,
+                                  other_side_repeats=other_side_repeats if split == "train" else 1)
+
     # One split at a time, so the raw features of one are freed before the next is read.
-    train_set, val_set = (dataset_class(load_split(data_root, split, data_format), normalizer, config.unit_length,
-                                        config.max_segment_frames) for split in ("train", "val"))
+    train_set, val_set = build("train"), build("val")
     if isinstance(train_set, SegmentPairDataset) and isinstance(val_set, SegmentPairDataset):
         text_pairs = train_set.all_texts() + val_set.all_texts()
         collate: Callable[[list], PairBatch] = collate_pairs
