@@ -326,7 +326,8 @@ def test_curriculum_caps_come_from_the_training_preset() -> None:
     assert curriculum.stages[0] == 10 and curriculum.stages[-1] == 49 and len(curriculum.stages) == 40
     capped = LengthCurriculum.from_configs(TINY, tiny_generator_config(max_sub_epochs=2, curriculum_step=20))
     assert capped.max_sub_epochs == 2 and capped.stages == (10, 30, 49)
-    small = LengthCurriculum.from_configs(ModelConfig.preset("small"), train_preset("generator", "small"))
+    longer = dataclasses.replace(train_preset("generator", "small"), final_stage_sub_epochs=10)
+    small = LengthCurriculum.from_configs(ModelConfig.preset("small"), longer)
     assert [small.sub_epoch_cap(i) for i in range(len(small.stages))] == [4] * 10 + [10]
 
 
@@ -688,6 +689,9 @@ def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path
     code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g4"),
                             "--repeat-other-side", "2"], capsys)
     assert_one_line_error(code, err, "only applies to the generator stage")
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g5"),
+                            "--final-stage-sub-epochs", "10"], capsys)
+    assert_one_line_error(code, err, "--final-stage-sub-epochs only applies to the generator stage")
     if not torch.cuda.is_available():
         code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "h"), "--device", "cuda"],
                                capsys)

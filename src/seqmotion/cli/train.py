@@ -89,6 +89,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     extension.add_argument("--fusion-previous-words", action="store_true",
                            help="the L2G attention also reads the previous text's words (the shipped default "
                                 "is trained with it; see docs/training.md)")
+    extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
+                           help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
     extension.add_argument("--repeat-other-side", type=positive_int, default=None, metavar="N",
                            help="generator: list each training pair whose second text means the other side of "
                                 "the first (\"now with the other hand\", built-in corpus labels) N times")
@@ -145,10 +147,12 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
         changes["max_steps"] = args.max_steps
     if args.epochs is not None:
         changes["epochs"] = args.epochs
-    if args.repeat_other_side is not None:
-        if args.stage != "generator":
-            raise InputError("--repeat-other-side only applies to the generator stage")
-        changes["other_side_repeats"] = args.repeat_other_side
+    for flag, field, value in (("--repeat-other-side", "other_side_repeats", args.repeat_other_side),
+                               ("--final-stage-sub-epochs", "final_stage_sub_epochs", args.final_stage_sub_epochs)):
+        if value is not None:
+            if args.stage != "generator":
+                raise InputError(f"{flag} only applies to the generator stage")
+            changes[field] = value
     return dataclasses.replace(config, **changes)
 
 
@@ -164,7 +168,8 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
         command += ["--mode", args.mode]
     for flag, value in (("--max-steps", args.max_steps), ("--epochs", args.epochs), ("--threads", args.threads),
                         ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans),
-                        ("--repeat-other-side", args.repeat_other_side)):
+                        ("--repeat-other-side", args.repeat_other_side),
+                        ("--final-stage-sub-epochs", args.final_stage_sub_epochs)):
         if value is not None:
             command += [flag, str(value)]
     for flag, on in (("--no-l2g", args.no_l2g), ("--no-transition", args.no_transition),

@@ -227,16 +227,16 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # About 90 minutes for all three stages on 2 CPU cores and the built-in corpus, measured on
     # its 17,000 segments (docs/training.md): autoencoder 15,000 steps at ~0.05-0.09 s (21 min;
     # 1,000 steps left the feet jittering, 5,000 still doubled the reconstruction error);
-    # generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4 sub-epochs (10 for
-    # the full-length stage, which transition fluency depends on) of at most 130 steps at 0.5-1 s
-    # (about 80 min); length 20 epochs of ~210 steps at ~0.03 s (2 min).
+    # generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4 sub-epochs of at
+    # most 130 steps at 0.5-1 s (67 min; a longer last stage, final_stage_sub_epochs=10, measured
+    # no better: docs/training.md); length 20 epochs of ~210 steps at ~0.03 s (2 min).
     # lr is raised over the paper's where the budget is steps, not epochs.
     "small": {
         "autoencoder": {"lr": 3e-4, "batch_size": 128, "epochs": None, "max_steps": 15000, "window": 24,
                         "val_max_batches": 20, "log_every": 100, "checkpoint_every": 1000},
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "curriculum_step": 4,
-                      "max_sub_epochs": 4, "final_stage_sub_epochs": 10, "sub_epoch_steps": 130,
-                      "val_max_batches": 6, "log_every": 50, "checkpoint_every": 200},
+                      "max_sub_epochs": 4, "sub_epoch_steps": 130, "val_max_batches": 6, "log_every": 50,
+                      "checkpoint_every": 200},
         "length": {"lr": 1e-3, "batch_size": 64, "epochs": 20, "grad_clip": 0.5, "val_max_batches": 20,
                    "log_every": 100, "checkpoint_every": 1000},
         "evaluator": {"lr": 3e-4, "batch_size": 32, "epochs": 8, "val_max_batches": 20, "log_every": 50,
