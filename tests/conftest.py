@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from hypothesis import settings
 
 from seqmotion import skeleton as sk
 from seqmotion.representation import forward_kinematics
@@ -15,6 +16,12 @@ from seqmotion.rotations import qfrom_axis_angle, qmul, quat_to_matrix
 
 # Small tensors: one thread avoids thread hand-offs that dominate on a busy 2-core machine.
 torch.set_num_threads(1)
+
+# The same property-test examples on every run, so CI cannot fail on a draw no one has seen;
+# HYPOTHESIS_PROFILE=explore draws new ones when hunting for bugs locally.
+settings.register_profile("ci", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 # The shared reference folder sits beside the checkout (../shared); CI lays it out the same way.
 _DEFAULT_REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference"

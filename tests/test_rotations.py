@@ -110,4 +110,6 @@ def test_slerp_endpoints_and_constant_speed(a, b, t):
 @given(quats, st.sampled_from(["XYZ", "ZXY", "ZYX", "YXZ", "YZX", "XZY"]))
 def test_euler_round_trip(q, order):
     m = quat_to_matrix(q)
-    np.testing.assert_allclose(euler_to_matrix(matrix_to_euler(m, order), order), m, atol=1e-7)
+    # Near gimbal lock the angle extraction (arcsin of a value near ±1) is ill-conditioned: a
+    # float64 round trip there is good to about 1e-7, not to the last bit.
+    np.testing.assert_allclose(euler_to_matrix(matrix_to_euler(m, order), order), m, atol=1e-6)
