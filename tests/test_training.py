@@ -407,6 +407,10 @@ def test_t2m_baseline_trains_on_the_humanml3d_layout(corpus: Path, tmp_path: Pat
     assert load_json(run / "train_generator.json")["data"]["format"] == "humanml3d"
     with pytest.raises(Exception, match="HumanML3D folder of single segments"):
         train_generator(folder, tmp_path / "st2m", TINY, tiny_generator_config(), text_features=fake_cache(TINY))
+    assert not load_split(folder, "train").has_labels
+    with pytest.raises(InputError, match="--repeat-other-side needs sequential pairs"):
+        train_generator(folder, run, t2m, tiny_generator_config(epochs=2, other_side_repeats=2),
+                        text_features=fake_cache(t2m))
 
 
 def test_autoencoder_loss_goes_down(small_data: Path, tmp_path: Path) -> None:

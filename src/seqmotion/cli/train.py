@@ -87,8 +87,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           help="train the generator on all lengths from the start (no segmented training)")
     extension = parser.add_argument_group("extensions (not in the paper)")
     extension.add_argument("--fusion-previous-words", action="store_true",
-                           help="the L2G attention also reads the previous text's words (the shipped default "
-                                "is trained with it; see docs/training.md)")
+                           help="the L2G attention also reads the previous text's words (measured in "
+                                "docs/training.md; the shipped default is trained without it)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
     extension.add_argument("--repeat-other-side", type=positive_int, default=None, metavar="N",

@@ -139,6 +139,7 @@ def load_split(root: str | os.PathLike[str], split: str, data_format: DataFormat
         motions = tuple(clip.features for clip in clips)
         captions = tuple(tuple(SegmentText.from_caption(c) for c in clip.captions) for clip in clips)
         sequences = tuple((i,) for i in range(len(clips)))
+        references: tuple[str | None, ...] = ()
     else:
         samples = load_sequential(base, split)
         motions_list: list[np.ndarray] = []
@@ -159,7 +160,7 @@ def load_split(root: str | os.PathLike[str], split: str, data_format: DataFormat
     if not motions:
         raise DataFormatError(f"split {split!r} of {base} holds no usable motion")
     return SplitData(root=base, format=fmt, split=split, motions=motions, captions=captions, sequences=sequences,
-                     references=references if fmt != "humanml3d" else ())
+                     references=references)
 
 
 def training_normalizer(root: str | os.PathLike[str], feat_bias: float = FEAT_BIAS) -> Normalizer:

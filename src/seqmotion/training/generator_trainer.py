@@ -125,8 +125,9 @@ class CurriculumState:
         """The state after a sub-epoch whose validation loss was ``val_loss``.
 
         The stage ends after its cap of sub-epochs (:meth:`LengthCurriculum.sub_epoch_cap`), after
-        ``patience`` sub-epochs in a row without a new minimum, or when the loss is ``rise_tolerance`` or more above the
-        stage's minimum; the next stage starts with a fresh minimum.
+        ``patience`` sub-epochs in a row without a new minimum, or when the loss is
+        ``rise_tolerance`` or more above the stage's minimum; the next stage starts with a fresh
+        minimum.
         """
         if self.finished:
             raise InputError("the curriculum has already finished")
@@ -299,12 +300,12 @@ def _generator_data(data_root: str | os.PathLike[str], data_format: DataFormat, 
                     ) -> tuple[PairDatasetLike, PairDatasetLike, Callable[[list], PairBatch],
                                list[tuple[SegmentText, SegmentText]]]:
     """Train / val datasets of the layout, their collate function and every (A, B) caption pair."""
-    dataset_class = SegmentPairDataset if data_format == "sequential" else SingleSegmentDataset
+    if data_format != "sequential" and other_side_repeats > 1:
+        raise InputError("--repeat-other-side needs sequential pairs with the built-in corpus's labels")
+
     def build(split: str) -> PairDatasetLike:
         data = load_split(data_root, split, data_format)
-        if dataset_class is SingleSegmentDataset:
-            if other_side_repeats > 1:
-                raise InputError("--repeat-other-side needs sequential pairs with the built-in corpus's labels")
+        if data_format != "sequential":
             return SingleSegmentDataset(data, normalizer, config.unit_length, config.max_segment_frames)
         # Validation keeps the data's own mix, so its loss stays comparable across runs.
         return SegmentPairDataset(data, normalizer, config.unit_length, config.max_segment_frames,
