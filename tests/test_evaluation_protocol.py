@@ -37,7 +37,7 @@ from seqmotion.experiments.paper_tables import (
     generator_train_config,
 )
 from seqmotion.model.config import ModelConfig
-from seqmotion.pipeline import SequentialMotionPipeline
+from seqmotion.pipeline import DEFAULT_TEMPERATURE, SequentialMotionPipeline
 from seqmotion.training.datasets import training_normalizer
 from seqmotion.training.evaluator_trainer import contrastive_loss, mismatch_shift
 
@@ -254,7 +254,16 @@ def test_quality_script_reports_fluency_and_context(corpus: Path, tiny_model: Pa
     separate = json.loads(js.read_text())
     assert separate["transition_fluency"]["real"] == fluency["real"]
     assert separate["transition_fluency"]["generated"] != fluency["generated"]
+    # Two samples of a script differ at the default temperature and coincide at 0 (the prior's mean).
+    assert joint["temperature"] == DEFAULT_TEMPERATURE and joint["resolve_references"] is True  # defaults
+    assert joint["sample_spread"]["sequences"] == 4 and joint["sample_spread"]["generated"] > 0
+    assert quality_main(["--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "2",
+                         "--json", str(js), "--temperature", "0", "--no-resolve-references"]) == 0
+    mean = json.loads(js.read_text())
+    assert mean["temperature"] == 0.0 and mean["resolve_references"] is False
+    assert mean["sample_spread"]["generated"] < 1e-4
     assert quality_main(["--model", str(tiny_model), "--data", str(tmp_path / "missing")]) == 2
+    assert quality_main(["--model", str(tiny_model), "--data", str(corpus), "--temperature", "3"]) == 2
 
 
 def test_generator_budget_gives_every_variant_the_same_steps() -> None:

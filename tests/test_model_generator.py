@@ -116,15 +116,15 @@ def test_generation_shapes_and_seeded_determinism() -> None:
 def test_batched_generation_equals_one_at_a_time() -> None:
     model = tiny_model().eval()
     texts, counts = ["a person walks forward slowly", "sit"], [6, 2]
-    batched = model.generate_segment(texts, counts, sample=False)
+    batched = model.generate_segment(texts, counts, temperature=0.0)
     for i in range(2):
-        alone = model.generate_segment(texts[i : i + 1], counts[i], sample=False)
+        alone = model.generate_segment(texts[i : i + 1], counts[i], temperature=0.0)
         assert torch.allclose(batched.motion[i, : 4 * counts[i]], alone.motion[0], atol=1e-5)
 
 
 def _continuation(model, prev_texts, prev_codes, prev_lengths):
     return model.generate_segment(["he sits down", "jump"], [4, 4], prev_texts=prev_texts, prev_codes=prev_codes,
-                                  prev_lengths=prev_lengths, sample=False).motion
+                                  prev_lengths=prev_lengths, temperature=0.0).motion
 
 
 def _histories():

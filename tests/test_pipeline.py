@@ -20,6 +20,7 @@ from seqmotion.cli import main
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
 from seqmotion.model import LengthEstimator, ModelConfig, SequentialMotionGenerator
 from seqmotion.pipeline import (
+    DEFAULT_TEMPERATURE,
     GenerationSession,
     MotionSequence,
     ScriptItem,
@@ -259,6 +260,49 @@ def test_samples_are_one_batch_and_differ(pipe, recorder) -> None:
     again = pipe.generate(list(TEXTS[:2]), [2, None], seed=0, num_samples=3)
     for m, n in zip(motions, again, strict=True):
         np.testing.assert_array_equal(m.features, n.features)
+
+
+def test_temperature_scales_the_sampling_noise(pipe) -> None:
+    texts, seconds = list(TEXTS[:2]), [2, 2]
+    # Temperature 0 is the prior's mean: the seed and the sample no longer matter.
+    mean = pipe.generate(texts, seconds, seed=1, num_samples=2, temperature=0.0)
+    np.testing.assert_array_equal(mean[0].features, mean[1].features)
+    alone = pipe(texts, seconds, seed=9, temperature=0).features  # batch 1 rounds differently from batch 2
+    np.testing.assert_allclose(alone, mean[0].features, atol=1e-5)
+    # In between, the same ε is scaled: the motion lies between the mean's and the full sample's.
+    full, half = (pipe(texts, seconds, seed=1, temperature=t) for t in (1.0, 0.5))
+    assert half.temperature == 0.5 and full.temperature == 1.0 and "temperature=0.5" in repr(half)
+    assert 0 < np.abs(half.features - mean[0].features).mean() < np.abs(full.features - mean[0].features).mean()
+    default = pipe(texts, seconds, seed=1, temperature=DEFAULT_TEMPERATURE)
+    np.testing.assert_array_equal(pipe(texts, seconds, seed=1).features, default.features)
+    session = pipe.session(seed=1, temperature=0.5)
+    said = [session.say(text, sec).features for text, sec in zip(texts, seconds, strict=True)]
+    np.testing.assert_array_equal(np.concatenate([*said, session.pending().features]), half.features)
+    assert session.motion.temperature == 0.5
+    for bad in (-0.1, 2.5, float("nan"), "hot", True):
+        with pytest.raises(InputError, match="temperature"):
+            pipe(texts, seconds, temperature=bad)
+        with pytest.raises(InputError, match="temperature"):
+            pipe.session(temperature=bad)
+
+
+def test_a_side_reference_is_generated_from_the_previous_text_with_sides_swapped(pipe, recorder) -> None:
+    texts = ["a person waves with the left hand", "now with the other hand", "and the other hand again", "sit down"]
+    motion = pipe(texts, [2, 2, 2, 2], seed=0)
+    resolved = ["a person waves with the left hand", "a person waves with the right hand",
+                "a person waves with the left hand", "sit down"]
+    assert [c["texts"] for c in recorder.calls] == [[t] for t in resolved]
+    assert [c["prev_texts"] for c in recorder.calls] == [None, *[[t] for t in resolved[:-1]]]
+    assert motion.texts == tuple(texts)  # the result keeps what was asked for
+    # The same in a session, which says what the model read; and off when asked.
+    session = pipe.session(seed=0)
+    for text in texts:
+        session.say(text, 2)
+    assert session.model_texts == tuple(resolved) and session.texts == tuple(texts)
+    np.testing.assert_array_equal(session.motion.features, motion.features)
+    recorder.calls.clear()
+    pipe(texts, [2, 2, 2, 2], seed=0, resolve_references=False)
+    assert [c["texts"] for c in recorder.calls] == [[t] for t in texts]
 
 
 # Streaming ---------------------------------------------------------------------------------
@@ -576,6 +620,9 @@ def _bad_cli_cases(model_dir: Path, tmp_path: Path) -> list[list[str]]:
         ["walk#2", "--num-samples", "0", *model],
         ["walk#2", "--seed", "-5", *model],
         ["walk#2", "--device", "quantum", *model],
+        ["walk#2", "--temperature", "-1", *model],
+        ["walk#2", "--temperature", "5", *model],
+        ["walk#2", "--temperature", "nan", *model],
     ]
 
 

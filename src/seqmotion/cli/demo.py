@@ -28,8 +28,8 @@ DEMO_SCRIPT: tuple[str, ...] = (
 def run(args: argparse.Namespace) -> int:
     generate_args = argparse.Namespace(
         texts=list(DEMO_SCRIPT), file=None, out=args.out, name="demo", model=args.model, seed=args.seed,
-        num_samples=1, slerp=False, segment_decoding=False, quantize=None, device=args.device, no_video=False,
-        units="m",
+        num_samples=1, slerp=False, temperature=generate.DEFAULT_TEMPERATURE, no_resolve_references=False,
+        segment_decoding=False, quantize=None, device=args.device, no_video=False, units="m",
     )
     return generate.run(generate_args)
 

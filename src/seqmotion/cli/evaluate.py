@@ -16,7 +16,7 @@ import json
 import logging
 from pathlib import Path
 
-from seqmotion.cli.options import add_seed, add_word_features, parse_named_models, positive_int
+from seqmotion.cli.options import add_seed, add_temperature, add_word_features, parse_named_models, positive_int
 from seqmotion.errors import CheckpointError, InputError
 
 log = logging.getLogger(__name__)
@@ -45,6 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--mm-repeats", type=positive_int, default=30,
                         help="generations per text for MultiModality (default 30, the official value)")
     parser.add_argument("--slerp", action="store_true", help="apply the official Slerp at the boundaries")
+    add_temperature(parser, 1.0)  # the paper's sampling; generation defaults lower
     parser.add_argument("--joint-decoding", action="store_true",
                         help="decode the codes across the boundary as one sequence (seqmotion's default for "
                         "generation; the paper's protocol decodes every segment on its own)")
@@ -90,10 +91,12 @@ def run(args: argparse.Namespace) -> int:
         load_test_pairs,
     )
     from seqmotion.fileio import write_text
+    from seqmotion.model import check_temperature
     from seqmotion.model.config import ModelConfig
     from seqmotion.pipeline import SequentialMotionPipeline
     from seqmotion.training.datasets import training_normalizer
 
+    check_temperature(args.temperature)  # before the slow loads
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     if not args.data.is_dir():
@@ -114,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
     rows = {"Real motions": protocol.evaluate_real()}
     for name, folder in folders:
         pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu")
-        source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding)
+        source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
+                                 temperature=args.temperature)
         log.info("evaluating %s (%s) on %d test pairs, %d replications", name, folder, len(pairs),
                  protocol_config.replications)
         rows[name] = protocol.evaluate(source.generate)

@@ -2,6 +2,7 @@
 
     seqmotion generate "a person walks forward#4" "he sits down on a chair#3" -o out
     seqmotion generate --file script.txt -o out --name demo --num-samples 3 --slerp
+    seqmotion generate --file script.txt -o out --temperature 0.7   # smoother, less varied
 
 Texts are ``text#seconds`` (``#seconds`` optional: the model estimates the duration). A script
 file holds one per line; blank lines and lines starting with ``//`` are ignored. Writes, in OUT:
@@ -21,10 +22,11 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from seqmotion.cli.options import add_output, add_seed
+from seqmotion.cli.options import add_output, add_resolve_references, add_seed, add_temperature
 from seqmotion.errors import InputError
-from seqmotion.model import ModelConfig
+from seqmotion.model import ModelConfig, check_temperature
 from seqmotion.pipeline import (
+    DEFAULT_TEMPERATURE,
     MAX_NUM_SAMPLES,
     QUANTIZATIONS,
     MotionSequence,
@@ -59,6 +61,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     # Plain int: the range is checked in run(), so a bad value is a one-line error like the others.
     parser.add_argument("--num-samples", type=int, default=1, help="independent samples, generated as one batch")
     parser.add_argument("--slerp", action="store_true", help="Slerp post-processing at segment boundaries")
+    add_temperature(parser, DEFAULT_TEMPERATURE)
+    add_resolve_references(parser)
     parser.add_argument("--segment-decoding", action="store_true",
                         help="decode every segment on its own as the official code does (default: the snippet "
                         "codes are decoded as one sequence across boundaries)")
@@ -111,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.num_samples <= MAX_NUM_SAMPLES:
         raise InputError(f"--num-samples must be in [1, {MAX_NUM_SAMPLES}], got {args.num_samples}")
     seed = resolve_seed(args.seed)
+    temperature = check_temperature(args.temperature)
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise InputError(f"output folder {out} exists and is not a folder")
@@ -121,7 +126,8 @@ def run(args: argparse.Namespace) -> int:
     pipe = SequentialMotionPipeline.from_pretrained(args.model, device=args.device, quantize=args.quantize)
     motions = pipe.generate([item.text for item in items], [item.seconds for item in items], seed=seed,
                             num_samples=args.num_samples, slerp=args.slerp,
-                            joint_decoding=not args.segment_decoding)
+                            joint_decoding=not args.segment_decoding, temperature=temperature,
+                            resolve_references=not args.no_resolve_references)
 
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)

@@ -22,6 +22,24 @@ def add_seed(parser: argparse.ArgumentParser, default: int = 0) -> None:
     parser.add_argument("--seed", type=int, default=default, help=f"random seed (default {default})")
 
 
+def add_temperature(parser: argparse.ArgumentParser, default: float) -> None:
+    """``--temperature T``: the scale of the latent sampling noise.
+
+    A plain float: the command checks the range with ``check_temperature``, so a bad value is the
+    same one-line error as the other bad input.
+    """
+    parser.add_argument("--temperature", type=float, default=default, metavar="T",
+                        help=f"scale of the latent sampling noise (default {default:g}): 1 samples as trained, "
+                        "lower is smoother and less varied, 0 the prior's mean")
+
+
+def add_resolve_references(parser: argparse.ArgumentParser) -> None:
+    """``--no-resolve-references``: let the model read "now with the other hand" as it is."""
+    parser.add_argument("--no-resolve-references", action="store_true",
+                        help="give the model a text that only asks for the other side ('now with the other hand') "
+                        "as it is, instead of the previous text with its sides swapped")
+
+
 def add_output(parser: argparse.ArgumentParser, required: bool = True, help_text: str = "output path") -> None:
     parser.add_argument("-o", "--out", type=Path, required=required, help=help_text)
 

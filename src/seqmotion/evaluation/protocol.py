@@ -49,7 +49,7 @@ from seqmotion.evaluation.metrics import (
 )
 from seqmotion.evaluation.transitions import transition_fluency
 from seqmotion.evaluation.word_features import WordFeatures, pair_tagged_text
-from seqmotion.model import SequentialMotionGenerator
+from seqmotion.model import SequentialMotionGenerator, check_temperature
 from seqmotion.representation import Normalizer, features_to_joints
 from seqmotion.synth.labels import SegmentLabel
 from seqmotion.training.datasets import crop_pair
@@ -154,10 +154,12 @@ def real_pair_motions(pairs: Sequence[TestPair], rng: np.random.Generator | None
 class ModelPairSource:
     """Generates the test pairs with a trained model (see the module docstring for each mode)."""
 
-    def __init__(self, pipeline, slerp: bool = False, joint_decoding: bool = False, batch: int = 128) -> None:
+    def __init__(self, pipeline, slerp: bool = False, joint_decoding: bool = False, batch: int = 128,
+                 temperature: float = 1.0) -> None:
         self.pipeline = pipeline
         self.model: SequentialMotionGenerator = pipeline.model
         self.slerp = slerp
+        self.temperature = check_temperature(temperature)
         self.joint_decoding = joint_decoding
         self.batch = batch
 
@@ -174,7 +176,7 @@ class ModelPairSource:
         if self.model.config.mode == "t2m_joint":
             return self._generate_joint(pairs, counts_a, counts_b, seed)
         stream = self.pipeline.stream(batch=len(pairs), seed=seed, slerp=self.slerp,
-                                      joint_decoding=self.joint_decoding)
+                                      joint_decoding=self.joint_decoding, temperature=self.temperature)
         stream.add_segment([p.text_a for p in pairs], counts_a)
         stream.add_segment([p.text_b for p in pairs], counts_b)
         return [(np.concatenate(segments), len(segments[0])) for segments in stream.segments]
@@ -185,7 +187,8 @@ class ModelPairSource:
         with torch.inference_mode():
             segment = self.model.generate_segment([p.text_b for p in pairs], counts_a + counts_b,
                                                   prev_texts=[p.text_a for p in pairs],
-                                                  generator=torch.Generator().manual_seed(seed))
+                                                  generator=torch.Generator().manual_seed(seed),
+                                                  temperature=self.temperature)
             motion = self.pipeline.normalizer.denormalize_torch(segment.motion).to("cpu", torch.float32).numpy()
         frames = ((counts_a + counts_b) * UNIT_LENGTH).tolist()
         return [(motion[b, : frames[b]], int(counts_a[b]) * UNIT_LENGTH) for b in range(len(pairs))]

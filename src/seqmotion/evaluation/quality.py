@@ -13,7 +13,10 @@ the generated motion is compared with the real one on:
 * **context accuracy** (see :mod:`seqmotion.evaluation.context`): on segments whose right
   performance depends on the previous text, is the final body state right (pelvis height,
   knees, thighs), and does "the other hand" move the opposite wrist. The same checker is run
-  on the real motions, whose accuracy bounds what the checker can tell.
+  on the real motions, whose accuracy bounds what the checker can tell;
+* **sample spread**: how different two samples of the same script are (mean per-frame distance
+  between their normalised features, over the first ``spread_sequences`` sequences). It has
+  no target; it shows what a lower sampling ``temperature`` costs in variety.
 """
 
 from __future__ import annotations
@@ -27,10 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
+from seqmotion.cli.options import add_resolve_references, add_temperature
 from seqmotion.data import SequentialSample, load_sequential
 from seqmotion.errors import InputError, SeqmotionError
 from seqmotion.evaluation.context import ContextResult, check_sequence
 from seqmotion.evaluation.transitions import transition_fluency
+from seqmotion.model import check_temperature
+from seqmotion.pipeline.pipeline import DEFAULT_TEMPERATURE
 from seqmotion.representation import Normalizer, features_to_joints
 from seqmotion.synth.labels import SegmentLabel
 from seqmotion.training.datasets import training_normalizer
@@ -49,9 +55,26 @@ def _boundaries(lengths: Sequence[int]) -> list[int]:
     return [0, *np.cumsum(lengths)[:-1].tolist()]
 
 
+def sample_spread(pipeline, samples: Sequence[SequentialSample], normalizer: Normalizer, seed: int = 0,
+                  joint_decoding: bool = True, slerp: bool = False, temperature: float = DEFAULT_TEMPERATURE,
+                  resolve_references: bool = True) -> float:
+    """Mean distance per frame between two samples of each script, in normalised feature units."""
+    distances = []
+    for index, sample in enumerate(samples):
+        texts = [segment.caption.text for segment in sample.segments]
+        seconds = [segment.length / pipeline.fps for segment in sample.segments]
+        first, second = pipeline.generate(texts, seconds, seed=seed + index, num_samples=2,
+                                          joint_decoding=joint_decoding, slerp=slerp, temperature=temperature,
+                                          resolve_references=resolve_references)
+        difference = normalizer.normalize(first.features) - normalizer.normalize(second.features)
+        distances.append(np.linalg.norm(difference, axis=-1).mean())
+    return float(np.mean(distances))
+
+
 def evaluate_quality(pipeline, samples: Sequence[SequentialSample], normalizer: Normalizer, seed: int = 0,
-                     joint_decoding: bool = True, slerp: bool = False) -> dict:
-    """Transition fluency and context accuracy of ``pipeline`` and of the real motions."""
+                     joint_decoding: bool = True, slerp: bool = False, temperature: float = DEFAULT_TEMPERATURE,
+                     resolve_references: bool = True, spread_sequences: int = 50) -> dict:
+    """Transition fluency, context accuracy and sample spread of ``pipeline``; the first two also for real motion."""
     real_fluency: list[float] = []
     generated_fluency: list[float] = []
     real_context = ContextResult()
@@ -65,16 +88,23 @@ def evaluate_quality(pipeline, samples: Sequence[SequentialSample], normalizer: 
 
         texts = [segment.caption.text for segment in sample.segments]
         seconds = [segment.length / pipeline.fps for segment in sample.segments]
-        motion = pipeline(texts, seconds, seed=seed + index, joint_decoding=joint_decoding, slerp=slerp)
+        motion = pipeline(texts, seconds, seed=seed + index, joint_decoding=joint_decoding, slerp=slerp,
+                          temperature=temperature, resolve_references=resolve_references)
         bounds = [span.start for span in motion.spans]
         generated_fluency += transition_fluency(motion.features, bounds, normalizer)
         generated_context += check_sequence(motion.joints, bounds, labels)
     real_tf, generated_tf = float(np.mean(real_fluency)), float(np.mean(generated_fluency))
+    spread_samples = samples[:spread_sequences]
+    spread = (sample_spread(pipeline, spread_samples, normalizer, seed, joint_decoding, slerp, temperature,
+                            resolve_references) if spread_samples else float("nan"))
     return {
         "sequences": len(samples),
+        "temperature": temperature,
+        "resolve_references": resolve_references,
         "transitions": len(generated_fluency),
         "transition_fluency": {"real": real_tf, "generated": generated_tf, "ratio": generated_tf / real_tf},
         "context": {"real": real_context.as_dict(), "generated": generated_context.as_dict()},
+        "sample_spread": {"sequences": len(spread_samples), "generated": spread},
     }
 
 
@@ -90,11 +120,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--segment-decoding", action="store_true",
                         help="decode every segment on its own (the official decoding) instead of jointly")
     parser.add_argument("--slerp", action="store_true", help="the official Slerp at every boundary")
+    add_temperature(parser, DEFAULT_TEMPERATURE)  # what users of the pipeline get
+    add_resolve_references(parser)
+    parser.add_argument("--spread-sequences", type=int, default=50, metavar="N",
+                        help="sequences whose two samples measure the sample spread (default 50; 0 skips it)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         from seqmotion.pipeline import SequentialMotionPipeline
 
+        temperature = check_temperature(args.temperature)
+        if args.spread_sequences < 0:
+            raise InputError(f"--spread-sequences must be >= 0, got {args.spread_sequences}")
         pipeline = SequentialMotionPipeline.from_pretrained(args.model, device="cpu")
         samples = load_sequential(args.data, args.split)
         if args.max_sequences is not None:
@@ -102,7 +139,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not samples:
             raise InputError(f"no {args.split} sequences in {args.data}")
         report = evaluate_quality(pipeline, samples, training_normalizer(args.data), seed=args.seed,
-                                  joint_decoding=not args.segment_decoding, slerp=args.slerp)
+                                  joint_decoding=not args.segment_decoding, slerp=args.slerp,
+                                  temperature=temperature, resolve_references=not args.no_resolve_references,
+                                  spread_sequences=args.spread_sequences)
     except SeqmotionError as exc:
         print(f"quality: error: {exc}", file=sys.stderr)
         return 2

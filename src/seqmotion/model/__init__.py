@@ -9,6 +9,7 @@ VAE), :mod:`.transition` (transition reasoning, Eq. 3-4), :mod:`.losses` (Eq. 5-
 from seqmotion.model.autoencoder import AutoencoderLosses, AutoencoderOutput, MotionAutoencoder, autoencoder_loss
 from seqmotion.model.config import CONFIG_VERSION, PRESET_NAMES, ModelConfig
 from seqmotion.model.generator import (
+    MAX_TEMPERATURE,
     START_TEXT,
     GeneratedSegment,
     PairOutput,
@@ -16,6 +17,7 @@ from seqmotion.model.generator import (
     SegmentPrediction,
     SequentialMotionGenerator,
     TextConditioning,
+    check_temperature,
     join_texts,
 )
 from seqmotion.model.length import LengthEstimator, length_loss, sample_num_snippets
@@ -30,6 +32,7 @@ from seqmotion.model.text import (
 
 __all__ = [
     "CONFIG_VERSION",
+    "MAX_TEMPERATURE",
     "PRESET_NAMES",
     "START_TEXT",
     "AutoencoderLosses",
@@ -50,6 +53,7 @@ __all__ = [
     "TextConditioning",
     "autoencoder_loss",
     "build_text_feature_cache",
+    "check_temperature",
     "join_texts",
     "length_loss",
     "sample_num_snippets",

@@ -44,6 +44,25 @@ from seqmotion.model.transition import TransitionReasoner
 from seqmotion.model.vae import TemporalVAE
 
 START_TEXT = "start"
+# Sampling temperatures above this are far outside what the prior was trained for (noise several
+# times its learned scale) and only make broken motion; a larger value is a typo.
+MAX_TEMPERATURE = 2.0
+
+
+def check_temperature(temperature: float) -> float:
+    """``temperature`` as a float in [0, MAX_TEMPERATURE]; InputError otherwise.
+
+    The temporal VAE samples z = μ + T·ε·σ from its prior each step. T = 1 is the distribution
+    the model was trained to match; T < 1 narrows it toward the mean (T = 0 is the mean itself):
+    smoother transitions and more typical motion, less variety between samples.
+    """
+    if isinstance(temperature, bool) or not isinstance(temperature, int | float):
+        raise InputError(f"temperature must be a number, got {temperature!r}")
+    value = float(temperature)
+    if not 0.0 <= value <= MAX_TEMPERATURE:  # also rejects NaN
+        raise InputError(f"temperature must be in [0, {MAX_TEMPERATURE:g}] (1 samples as trained, 0 takes the "
+                         f"prior's mean), got {temperature!r}")
+    return value
 
 
 def join_texts(previous: str, current: str, tagged: bool = False) -> str:
@@ -369,13 +388,15 @@ class SequentialMotionGenerator(nn.Module):
     def generate_segment(self, texts: Sequence[str], num_snippets: int | Sequence[int] | torch.Tensor,
                          prev_texts: Sequence[str] | None = None, prev_codes: torch.Tensor | None = None,
                          prev_lengths: torch.Tensor | None = None, tagged_texts: Sequence[str] | None = None,
-                         generator: torch.Generator | None = None, sample: bool = True,
+                         generator: torch.Generator | None = None, temperature: float = 1.0,
                          decode: bool = True) -> GeneratedSegment:
         """Generate one segment per text (batched) after ``prev_texts`` / ``prev_codes`` (None: first segment).
 
         ``num_snippets`` is an int or one count per text (frames = 4 × count). Latents come from the
         prior with ε drawn on the CPU from ``generator`` (a CPU ``torch.Generator``), so a seed gives
-        the same motion on any device; ``sample=False`` uses the prior mean; ``decode=False`` leaves
+        the same motion on any device. ``temperature`` scales ε (z = μ + T·ε·σ): 1 samples the prior
+        as trained, 0 takes its mean, values between trade variety for smoother, more typical
+        motion (see :func:`check_temperature`); ``decode=False`` leaves
         ``motion`` None for a caller that decodes the codes itself. Call ``eval()`` first:
         in training mode the transition transformer's dropout is active.
         """
@@ -389,9 +410,12 @@ class SequentialMotionGenerator(nn.Module):
         start = self.start_codes(batch, prev_codes, prev_lengths).to(dtype)
         steps = int(counts.max())
         positions = self.vae.positional_terms(counts, steps).to(dtype)
+        temperature = check_temperature(temperature)
         noise = None
-        if sample:
-            noise = torch.randn(steps, batch, self.config.latent_dim, generator=generator).to(device, dtype)
+        if temperature > 0:
+            # Always drawn at full scale and then scaled, so every temperature uses the same ε.
+            noise = torch.randn(steps, batch, self.config.latent_dim, generator=generator)
+            noise = (noise * temperature if temperature != 1.0 else noise).to(device, dtype)
         codes = self._rollout_sample(cond, start, positions, noise, steps)
         codes = codes * length_mask(counts, steps).unsqueeze(-1).to(dtype)
         if not decode:

@@ -47,10 +47,10 @@ class MotionSequence:
     in (at most 196 frames each, so a text longer than 9.8 s has several), both with frames
     counted from this motion's first frame.
     ``start_frame`` is where this motion begins inside the motion it was cut from (a streaming
-    session's whole output, or :meth:`segment`'s parent); it is 0 for a whole motion. ``seed``
-    and ``sample`` say how to reproduce it: the same texts, durations, seed, ``num_samples``
-    and slerp setting give the same motion. Instances compare by identity (their arrays would
-    make ``==`` ambiguous); compare ``features`` to compare motions.
+    session's whole output, or :meth:`segment`'s parent); it is 0 for a whole motion. ``seed``,
+    ``sample`` and ``temperature`` say how to reproduce it: the same texts, durations, seed,
+    ``num_samples``, temperature and slerp setting give the same motion. Instances compare by
+    identity (their arrays would make ``==`` ambiguous); compare ``features`` to compare motions.
     """
 
     features: np.ndarray
@@ -61,6 +61,7 @@ class MotionSequence:
     seed: int | None = None
     sample: int = 0
     start_frame: int = 0
+    temperature: float = 1.0
 
     def __post_init__(self) -> None:
         features = _frozen_array(self.features, (layout.NUM_FEATURES,), "features")
@@ -123,13 +124,14 @@ class MotionSequence:
         return MotionSequence(
             features=self.features[start:end], joints=self.joints[start:end], spans=clip(self.spans),
             chunks=clip(self.chunks), fps=self.fps, seed=self.seed, sample=self.sample,
-            start_frame=self.start_frame + start,
+            start_frame=self.start_frame + start, temperature=self.temperature,
         )
 
     def __repr__(self) -> str:
         lines = [
             f"MotionSequence({self.num_frames} frames, {self.seconds:.2f} s at {self.fps} fps, "
             f"seed={self.seed}, sample={self.sample}"
+            + (f", temperature={self.temperature:g}" if self.temperature != 1.0 else "")
             + (f", start_frame={self.start_frame}" if self.start_frame else "")
             + f", {len(self.spans)} text(s), {len(self.chunks)} model segment(s))"
         ]

@@ -43,10 +43,12 @@ from seqmotion.model import (
     LengthEstimator,
     ModelConfig,
     SequentialMotionGenerator,
+    check_temperature,
     sample_num_snippets,
 )
 from seqmotion.model.text import CLIP_DEFAULT_SOURCE, FrozenTextFeatureCache, build_text_feature_cache
 from seqmotion.pipeline.motion_sequence import MotionSequence
+from seqmotion.pipeline.references import resolve_side_reference
 from seqmotion.pipeline.script import (
     DEFAULT_SECONDS,
     MIN_SNIPPETS,
@@ -71,6 +73,12 @@ QUANTIZATIONS: tuple[str, ...] = ("int8", "bf16")
 # One batch holds every sample of a request; beyond this the memory of long scripts explodes.
 MAX_NUM_SAMPLES = 256
 MAX_SEED = 2**63 - 1
+
+# The pipeline samples the prior's noise at 0.8 of its trained scale (the paper, and
+# ``seqmotion evaluate``, use 1). Measured on the shipped model (docs/generation.md): transition
+# fluency 1.55x real motion at 1.0, 1.47x at 0.8, for 10% less difference between two samples of
+# the same script and no change in context accuracy.
+DEFAULT_TEMPERATURE = 0.8
 
 # Tags that keep the noise and the length draws on separate random streams.
 _NOISE_STREAM = 0
@@ -188,10 +196,13 @@ class GenerationStream:
     seed: int
     slerp: bool
     joint_decoding: bool = True
-    previous_texts: list[str] | None = None  # one per sample
+    temperature: float = DEFAULT_TEMPERATURE  # scale of the prior's sampling noise (see generate_segment)
+    resolve_references: bool = True  # read "now the other hand" as the explicit text (see .references)
+    previous_texts: list[str] | None = None  # one per sample, as the model read them
     previous_codes: torch.Tensor | None = None  # (B, N, C) codes of the last generated segment
     previous_counts: torch.Tensor | None = None  # (B,) how many of them are real
     segments: list[list[np.ndarray]] = dataclasses.field(default_factory=list)
+    model_texts: list[str] = dataclasses.field(default_factory=list)  # per added text, what sample 0's model read
     num_texts: int = 0
     num_segments: int = 0
 
@@ -210,18 +221,30 @@ class GenerationStream:
     def add(self, item: ScriptItem, pieces: tuple[int, ...] | None) -> int:
         """Generate ``item`` as segments of ``pieces`` snippets (None: estimated, one segment).
 
-        Appends the new segments to :attr:`segments` and returns how many there are.
+        Appends the new segments to :attr:`segments` and returns how many there are. With
+        :attr:`resolve_references`, a pure side reference is generated as the previous text with
+        its sides swapped (:mod:`seqmotion.pipeline.references`); :attr:`model_texts` records it.
         """
         pipe = self.pipeline
+        texts = self._model_texts(item.text)
         if pieces is None:
             lengths = derived_generator(self.seed, _LENGTH_STREAM, self.num_texts)
             counts_per_segment = [pipe.estimate_snippets(item.text, self.batch, lengths)]
         else:
             counts_per_segment = [torch.full((self.batch,), n, dtype=torch.int64) for n in pieces]
         for counts in counts_per_segment:
-            self.add_segment([item.text] * self.batch, counts)
+            self.add_segment(texts, counts)
+        self.model_texts.append(texts[0])
         self.num_texts += 1
         return len(counts_per_segment)
+
+    def _model_texts(self, text: str) -> list[str]:
+        if not self.resolve_references or self.previous_texts is None:
+            return [text] * self.batch
+        resolved = [resolve_side_reference(text, previous) or text for previous in self.previous_texts]
+        if resolved[0] != text:
+            log.info("read %r as %r (the other side of the previous text)", text, resolved[0])
+        return resolved
 
     @torch.inference_mode()
     def add_segment(self, texts: Sequence[str], counts: torch.Tensor) -> None:
@@ -249,6 +272,7 @@ class GenerationStream:
             prev_codes=self.previous_codes,
             prev_lengths=self.previous_counts,
             generator=derived_generator(self.seed, _NOISE_STREAM, self.num_segments),
+            temperature=self.temperature,
             decode=not seam,  # the seam decode below covers this segment too
         )
         motion, context_frames = segment.motion, 0
@@ -282,7 +306,9 @@ class GenerationStream:
 
     def __repr__(self) -> str:
         return (f"GenerationStream(batch={self.batch}, seed={self.seed}, slerp={self.slerp}, "
-                f"joint_decoding={self.joint_decoding}, {self.num_texts} text(s), {self.num_segments} segment(s))")
+                f"joint_decoding={self.joint_decoding}, temperature={self.temperature:g}, "
+                f"resolve_references={self.resolve_references}, {self.num_texts} text(s), "
+                f"{self.num_segments} segment(s))")
 
 
 class SequentialMotionPipeline:
@@ -350,8 +376,9 @@ class SequentialMotionPipeline:
     # Generation ----------------------------------------------------------------------------
 
     def __call__(self, texts: Sequence[str], durations: Sequence[float | None] | None = None, seed: int | None = 0,
-                 num_samples: int = 1, slerp: bool = False,
-                 joint_decoding: bool = True) -> MotionSequence | list[MotionSequence]:
+                 num_samples: int = 1, slerp: bool = False, joint_decoding: bool = True,
+                 temperature: float = DEFAULT_TEMPERATURE,
+                 resolve_references: bool = True) -> MotionSequence | list[MotionSequence]:
         """Generate one continuous motion for ``texts`` (a MotionSequence; a list of them when ``num_samples > 1``).
 
         ``durations`` are seconds per text (None, or a None entry: the length estimator picks
@@ -361,41 +388,52 @@ class SequentialMotionPipeline:
         ``slerp=True`` applies the official Slerp post-processing at every segment boundary.
         ``joint_decoding=False`` decodes every segment on its own as the official code does,
         instead of decoding the snippet codes as one sequence (see :class:`GenerationStream`).
+        ``temperature`` scales the latent sampling noise: 1 samples as trained (the paper), lower
+        values give smoother transitions and less variety, 0 the prior's mean; the default
+        :data:`DEFAULT_TEMPERATURE` (0.8) is measured in docs/generation.md.
+        ``resolve_references`` (default on) generates a text that only asks for the other side
+        ("now with the other hand") as the previous text with its sides swapped
+        (:mod:`seqmotion.pipeline.references`); the result's spans keep the given texts.
         """
         motions = self.generate(texts, durations, seed=seed, num_samples=num_samples, slerp=slerp,
-                                joint_decoding=joint_decoding)
+                                joint_decoding=joint_decoding, temperature=temperature,
+                                resolve_references=resolve_references)
         return motions[0] if num_samples == 1 else motions
 
     def generate(self, texts: Sequence[str], durations: Sequence[float | None] | None = None, seed: int | None = 0,
-                 num_samples: int = 1, slerp: bool = False, joint_decoding: bool = True) -> list[MotionSequence]:
+                 num_samples: int = 1, slerp: bool = False, joint_decoding: bool = True,
+                 temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True) -> list[MotionSequence]:
         """Like calling the pipeline, but always returns a list (one MotionSequence per sample)."""
         items = make_items(texts, durations)
         plan = plan_segments(items, self.config.max_snippets)
         if isinstance(num_samples, bool) or not isinstance(num_samples, int) or not 1 <= num_samples <= MAX_NUM_SAMPLES:
             raise InputError(f"num_samples must be an integer in [1, {MAX_NUM_SAMPLES}], got {num_samples!r}")
         started = time.perf_counter()
-        stream = self.stream(num_samples, seed, slerp, joint_decoding)
+        stream = self.stream(num_samples, seed, slerp, joint_decoding, temperature, resolve_references)
         segments_per_text = [stream.add(item, pieces) for item, pieces in zip(items, plan, strict=True)]
         bounds = np.cumsum([0, *segments_per_text])
         per_sample = [[segments[a:b] for a, b in itertools.pairwise(bounds)] for segments in stream.segments]
         features = [np.concatenate(segments).astype(np.float32) for segments in stream.segments]
         joints = recover_joints(features)
-        motions = [self._assemble(items, segments, f, j, stream.seed, b)
+        motions = [self._assemble(items, segments, f, j, stream, b)
                    for b, (segments, f, j) in enumerate(zip(per_sample, features, joints, strict=True))]
         log.info("generated %d sample(s), %d frames, %d segment(s) in %.2f s", num_samples,
                  sum(m.num_frames for m in motions), stream.num_segments, time.perf_counter() - started)
         return motions
 
-    def stream(self, batch: int = 1, seed: int | None = 0, slerp: bool = False,
-               joint_decoding: bool = True) -> GenerationStream:
+    def stream(self, batch: int = 1, seed: int | None = 0, slerp: bool = False, joint_decoding: bool = True,
+               temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True) -> GenerationStream:
         """A fresh :class:`GenerationStream` of ``batch`` motions (the low-level engine)."""
-        return GenerationStream(self, batch, resolve_seed(seed), bool(slerp), bool(joint_decoding))
+        return GenerationStream(self, batch, resolve_seed(seed), bool(slerp), bool(joint_decoding),
+                                check_temperature(temperature), bool(resolve_references))
 
-    def session(self, seed: int | None = 0, slerp: bool = False, joint_decoding: bool = True) -> GenerationSession:
+    def session(self, seed: int | None = 0, slerp: bool = False, joint_decoding: bool = True,
+                temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True) -> GenerationSession:
         """A streaming session: feed texts one at a time with ``say`` (see :mod:`seqmotion.pipeline.session`)."""
         from seqmotion.pipeline.session import GenerationSession
 
-        return GenerationSession(self, seed=seed, slerp=slerp, joint_decoding=joint_decoding)
+        return GenerationSession(self, seed=seed, slerp=slerp, joint_decoding=joint_decoding, temperature=temperature,
+                                 resolve_references=resolve_references)
 
     def estimate_snippets(self, text: str, batch: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """Snippet counts (batch,) for ``text`` from the length estimator, at least 1 s each.
@@ -410,7 +448,7 @@ class SequentialMotionPipeline:
         return sample_num_snippets(logits.expand(batch, -1), min_snippets=MIN_SNIPPETS, generator=generator).cpu()
 
     def _assemble(self, items: Sequence[ScriptItem], segments_per_text: list[list[np.ndarray]], features: np.ndarray,
-                  joints: np.ndarray, seed: int, sample: int) -> MotionSequence:
+                  joints: np.ndarray, stream: GenerationStream, sample: int) -> MotionSequence:
         spans, chunks, start = [], [], 0
         for item, pieces in zip(items, segments_per_text, strict=True):
             text_start = start
@@ -419,7 +457,7 @@ class SequentialMotionPipeline:
                 start += len(piece)
             spans.append(SegmentSpan(item.text, text_start, start))
         return MotionSequence(features=features, joints=joints, spans=tuple(spans), chunks=tuple(chunks),
-                              fps=self.fps, seed=seed, sample=sample)
+                              fps=self.fps, seed=stream.seed, sample=sample, temperature=stream.temperature)
 
     def __repr__(self) -> str:
         estimator = "with" if self.length_estimator is not None else "without"

@@ -24,6 +24,7 @@ import numpy as np
 
 from seqmotion.errors import InputError
 from seqmotion.pipeline.motion_sequence import MotionSequence
+from seqmotion.pipeline.pipeline import DEFAULT_TEMPERATURE
 from seqmotion.pipeline.script import ScriptItem, plan_segments
 from seqmotion.representation import features_to_joints
 from seqmotion.rotations import qinv, qrot
@@ -80,12 +81,16 @@ class GenerationSession:
     """
 
     def __init__(self, pipeline: SequentialMotionPipeline, seed: int | None = 0, slerp: bool = False,
-                 joint_decoding: bool = True) -> None:
+                 joint_decoding: bool = True, temperature: float = DEFAULT_TEMPERATURE,
+                 resolve_references: bool = True) -> None:
         self.pipeline = pipeline
         self.slerp = bool(slerp)
         self.joint_decoding = bool(joint_decoding)
-        self._stream: GenerationStream = pipeline.stream(batch=1, seed=seed, slerp=slerp,
-                                                         joint_decoding=joint_decoding)
+        self.resolve_references = bool(resolve_references)
+        self._stream: GenerationStream = pipeline.stream(batch=1, seed=seed, slerp=slerp, joint_decoding=joint_decoding,
+                                                         temperature=temperature,
+                                                         resolve_references=resolve_references)
+        self.temperature = self._stream.temperature
         self.seed = self._stream.seed  # resolved: a None seed is drawn once and kept across reset()
         self._clear()
 
@@ -104,6 +109,11 @@ class GenerationSession:
     @property
     def texts(self) -> tuple[str, ...]:
         return tuple(span.text for span in self._spans)
+
+    @property
+    def model_texts(self) -> tuple[str, ...]:
+        """What the model read for each text: the same, or a side reference resolved (see ``resolve_references``)."""
+        return tuple(self._stream.model_texts)
 
     def say(self, text: str, seconds: float | None = None) -> MotionSequence:
         """Generate the next text's motion; returns the frames that are now final.
@@ -151,7 +161,7 @@ class GenerationSession:
         return MotionSequence(
             features=features, joints=joints, spans=_clip(self._spans, start_frame, end_frame),
             chunks=_clip(self._chunks, start_frame, end_frame), fps=self.pipeline.fps, seed=self.seed,
-            start_frame=start_frame,
+            start_frame=start_frame, temperature=self.temperature,
         )
 
     @property
@@ -165,17 +175,19 @@ class GenerationSession:
             features=np.concatenate([p.features for p in pieces]),
             joints=np.concatenate([p.joints for p in pieces]),
             spans=tuple(self._spans), chunks=tuple(self._chunks), fps=self.pipeline.fps, seed=self.seed,
+            temperature=self.temperature,
         )
 
     def reset(self) -> None:
         """Forget everything said; the next ``say`` starts a new motion with the same seed."""
         self._stream = self.pipeline.stream(batch=1, seed=self.seed, slerp=self.slerp,
-                                            joint_decoding=self.joint_decoding)
+                                            joint_decoding=self.joint_decoding, temperature=self.temperature,
+                                            resolve_references=self.resolve_references)
         self._clear()
 
     def __repr__(self) -> str:
         return (f"GenerationSession(seed={self.seed}, slerp={self.slerp}, joint_decoding={self.joint_decoding}, "
-                f"{len(self._spans)} text(s), {self.num_frames} frames returned)")
+                f"temperature={self.temperature:g}, {len(self._spans)} text(s), {self.num_frames} frames returned)")
 
 
 def _clip(spans: list[SegmentSpan], start: int, end: int) -> tuple[SegmentSpan, ...]:
