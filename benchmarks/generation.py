@@ -141,12 +141,15 @@ def measure(preset: str, precision: str, device_name: str, batches: Sequence[int
         if device.type == "cuda":
             torch.cuda.reset_peak_memory_stats(device)
         model_time = best_time(lambda b=batch: model_rollout(pipe, b, segments), repeats, device)
-        pipe_time = best_time(lambda b=batch: pipe.generate(texts, durations, num_samples=b), repeats, device)
+        pipe_time = best_time(lambda b=batch: pipe.generate(texts, durations, num_samples=b, temperature=1.0),
+                              repeats, device)
         rows.append({
             "batch": batch, "model_fps": batch * frames / model_time, "pipeline_fps": batch * frames / pipe_time,
             "ms_per_segment": 1000 * model_time / segments, "peak_mb": peak_memory_mb(device),
         })
-    samples = pipe.generate(list(TEXTS), [LATENCY_SECONDS] * len(TEXTS), seed=0, num_samples=QUALITY_SAMPLES)
+    # Temperature 1, as the model rollout and the recorded figures (speed does not depend on it).
+    samples = pipe.generate(list(TEXTS), [LATENCY_SECONDS] * len(TEXTS), seed=0, num_samples=QUALITY_SAMPLES,
+                            temperature=1.0)
     return {
         "preset": preset, "precision": precision, "weights": weights, "device": str(device),
         "threads": torch.get_num_threads(), "latency_ms": 1000 * float(np.median(latencies)), "rows": rows,

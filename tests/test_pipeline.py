@@ -279,6 +279,7 @@ def test_temperature_scales_the_sampling_noise(pipe) -> None:
     said = [session.say(text, sec).features for text, sec in zip(texts, seconds, strict=True)]
     np.testing.assert_array_equal(np.concatenate([*said, session.pending().features]), half.features)
     assert session.motion.temperature == 0.5
+    assert pipe(texts, seconds, seed=1, temperature=np.float32(0.5)).temperature == 0.5
     for bad in (-0.1, 2.5, float("nan"), "hot", True):
         with pytest.raises(InputError, match="temperature"):
             pipe(texts, seconds, temperature=bad)

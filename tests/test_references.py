@@ -18,8 +18,11 @@ PREVIOUS = "a woman touches her head with the left hand."
     "now the other hand",
     "Now do it with your other hand.",
     "the tall dancer does it again, this time with the other arm.",
-    "same thing, other leg.",
-    "he repeats that with the opposite foot",
+    "same thing, other arm.",
+    "he repeats that with the opposite fist",
+    "the avatar is now doing it with the other-hand",
+    "switch to the other hand",
+    "swap the hands",
     "switch hands and do it again",
     "she switches index fingers and does it again.",
     "use the other one this time",
@@ -28,6 +31,15 @@ PREVIOUS = "a woman touches her head with the left hand."
 def test_pure_side_references_are_recognised(text: str) -> None:
     assert is_side_reference(text)
     assert resolve_side_reference(text, PREVIOUS) == "a woman touches her head with the right hand."
+
+
+def test_leg_references_need_a_leg_before() -> None:
+    for text in ("same thing, other leg.", "he repeats that with the opposite foot", "switch feet"):
+        assert is_side_reference(text)
+        assert resolve_side_reference(text, "he kicks with the left foot") == "he kicks with the right foot"
+        assert resolve_side_reference(text, PREVIOUS) is None  # a hand action has no foot side to swap
+    # "side" and "one" name no body part, so they follow any previous limb.
+    assert resolve_side_reference("now the other side", "he kicks with the left foot") == "he kicks with the right foot"
 
 
 @pytest.mark.parametrize("text", [
@@ -39,6 +51,14 @@ def test_pure_side_references_are_recognised(text: str) -> None:
     "do it again",  # no side asked for
     "switch on the light",
     "wave with the right hand",
+    "she turns around and repeats it with the other hand",  # an action before the verb
+    "he sits down and does the same with his other hand",
+    "a person walks forward and uses the other hand",
+    "he sits down using the other hand",
+    "he keeps clapping, switching hands",
+    "don't use the other hand",  # negated
+    "other hand on the knee",  # a place for the hand
+    "now the other hand, then the other foot",
 ])
 def test_texts_that_say_more_than_the_other_side_are_kept(text: str) -> None:
     assert not is_side_reference(text)
@@ -52,6 +72,11 @@ def test_only_limb_sides_are_swapped_and_case_is_kept() -> None:
     assert swap_limb_sides("touch the left index finger to the nose") == "touch the right index finger to the nose"
     assert swap_limb_sides("point to the left side with the right arm") == "point to the left side with the left arm"
     assert swap_limb_sides("lie on your left side") == "lie on your right side"
+    assert swap_limb_sides("raise the left and right hands") == "raise the right and left hands"
+    assert swap_limb_sides("touch the left ear with the right hand") == "touch the right ear with the left hand"
+    assert swap_limb_sides("LEFT HAND UP") == "RIGHT HAND UP"
+    assert swap_limb_sides("walk to the right hand side of the room") is None
+    assert swap_limb_sides("he left the room, right hand raised") == "he left the room, left hand raised"
     assert swap_limb_sides("walk to the left") is None
 
 

@@ -12,6 +12,7 @@ import argparse
 from pathlib import Path
 
 from seqmotion.cli import generate
+from seqmotion.pipeline import DEFAULT_TEMPERATURE
 from seqmotion.pretrained import DEFAULT_NAME
 
 # The paper's motivating situation: the third and fourth texts only make sense after the
@@ -28,7 +29,7 @@ DEMO_SCRIPT: tuple[str, ...] = (
 def run(args: argparse.Namespace) -> int:
     generate_args = argparse.Namespace(
         texts=list(DEMO_SCRIPT), file=None, out=args.out, name="demo", model=args.model, seed=args.seed,
-        num_samples=1, slerp=False, temperature=generate.DEFAULT_TEMPERATURE, no_resolve_references=False,
+        num_samples=1, slerp=False, temperature=DEFAULT_TEMPERATURE, no_resolve_references=False,
         segment_decoding=False, quantize=None, device=args.device, no_video=False, units="m",
     )
     return generate.run(generate_args)

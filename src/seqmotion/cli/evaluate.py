@@ -45,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--mm-repeats", type=positive_int, default=30,
                         help="generations per text for MultiModality (default 30, the official value)")
     parser.add_argument("--slerp", action="store_true", help="apply the official Slerp at the boundaries")
-    add_temperature(parser, 1.0)  # the paper's sampling; generation defaults lower
+    add_temperature(parser, 1.0)  # the paper's sampling
     parser.add_argument("--joint-decoding", action="store_true",
                         help="decode the codes across the boundary as one sequence (seqmotion's default for "
                         "generation; the paper's protocol decodes every segment on its own)")
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     from seqmotion.pipeline import SequentialMotionPipeline
     from seqmotion.training.datasets import training_normalizer
 
-    check_temperature(args.temperature)  # before the slow loads
+    temperature = check_temperature(args.temperature)  # before the slow loads
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     if not args.data.is_dir():
@@ -118,10 +118,12 @@ def run(args: argparse.Namespace) -> int:
     for name, folder in folders:
         pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu")
         source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
-                                 temperature=args.temperature)
+                                 temperature=temperature)
         log.info("evaluating %s (%s) on %d test pairs, %d replications", name, folder, len(pairs),
                  protocol_config.replications)
-        rows[name] = protocol.evaluate(source.generate)
+        # Another temperature than the paper's is part of what was measured: say so in the row's name.
+        rows[name if temperature == 1.0 else f"{name} (temperature {temperature:g})"] = protocol.evaluate(
+            source.generate)
     table = format_table(rows)
     print(table)
     if args.out is not None:

@@ -2,7 +2,7 @@
 
     seqmotion generate "a person walks forward#4" "he sits down on a chair#3" -o out
     seqmotion generate --file script.txt -o out --name demo --num-samples 3 --slerp
-    seqmotion generate --file script.txt -o out --temperature 0.7   # smoother, less varied
+    seqmotion generate --file script.txt -o out --temperature 0.8   # smoother, less varied
 
 Texts are ``text#seconds`` (``#seconds`` optional: the model estimates the duration). A script
 file holds one per line; blank lines and lines starting with ``//`` are ignored. Writes, in OUT:
@@ -148,5 +148,5 @@ def run(args: argparse.Namespace) -> int:
 
     for motion, base in zip(motions, output_names(name, len(motions)), strict=True):
         print(f"wrote {out / base}.* ({motion.num_frames} frames, {motion.seconds:.1f} s, seed {motion.seed}, "
-              f"{len(motion.spans)} texts)")
+              f"temperature {motion.temperature:g}, {len(motion.spans)} texts)")
     return 0

@@ -36,7 +36,7 @@ from seqmotion.errors import InputError, SeqmotionError
 from seqmotion.evaluation.context import ContextResult, check_sequence
 from seqmotion.evaluation.transitions import transition_fluency
 from seqmotion.model import check_temperature
-from seqmotion.pipeline.pipeline import DEFAULT_TEMPERATURE
+from seqmotion.pipeline.pipeline import DEFAULT_TEMPERATURE, SequentialMotionPipeline
 from seqmotion.representation import Normalizer, features_to_joints
 from seqmotion.synth.labels import SegmentLabel
 from seqmotion.training.datasets import training_normalizer
@@ -55,9 +55,9 @@ def _boundaries(lengths: Sequence[int]) -> list[int]:
     return [0, *np.cumsum(lengths)[:-1].tolist()]
 
 
-def sample_spread(pipeline, samples: Sequence[SequentialSample], normalizer: Normalizer, seed: int = 0,
-                  joint_decoding: bool = True, slerp: bool = False, temperature: float = DEFAULT_TEMPERATURE,
-                  resolve_references: bool = True) -> float:
+def sample_spread(pipeline: SequentialMotionPipeline, samples: Sequence[SequentialSample], normalizer: Normalizer,
+                  seed: int = 0, joint_decoding: bool = True, slerp: bool = False,
+                  temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True) -> float:
     """Mean distance per frame between two samples of each script, in normalised feature units."""
     distances = []
     for index, sample in enumerate(samples):
@@ -71,10 +71,13 @@ def sample_spread(pipeline, samples: Sequence[SequentialSample], normalizer: Nor
     return float(np.mean(distances))
 
 
-def evaluate_quality(pipeline, samples: Sequence[SequentialSample], normalizer: Normalizer, seed: int = 0,
-                     joint_decoding: bool = True, slerp: bool = False, temperature: float = DEFAULT_TEMPERATURE,
-                     resolve_references: bool = True, spread_sequences: int = 50) -> dict:
+def evaluate_quality(pipeline: SequentialMotionPipeline, samples: Sequence[SequentialSample],
+                     normalizer: Normalizer, seed: int = 0, joint_decoding: bool = True, slerp: bool = False,
+                     temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True,
+                     spread_sequences: int = 50) -> dict:
     """Transition fluency, context accuracy and sample spread of ``pipeline``; the first two also for real motion."""
+    if spread_sequences < 0:
+        raise InputError(f"spread_sequences must be >= 0, got {spread_sequences}")
     real_fluency: list[float] = []
     generated_fluency: list[float] = []
     real_context = ContextResult()
@@ -127,8 +130,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
-        from seqmotion.pipeline import SequentialMotionPipeline
-
         temperature = check_temperature(args.temperature)
         if args.spread_sequences < 0:
             raise InputError(f"--spread-sequences must be >= 0, got {args.spread_sequences}")

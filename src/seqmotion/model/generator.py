@@ -28,6 +28,7 @@ segments as one motion.
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from collections.abc import Sequence
 
 import torch
@@ -44,8 +45,8 @@ from seqmotion.model.transition import TransitionReasoner
 from seqmotion.model.vae import TemporalVAE
 
 START_TEXT = "start"
-# Sampling temperatures above this are far outside what the prior was trained for (noise several
-# times its learned scale) and only make broken motion; a larger value is a typo.
+# Sampling temperatures above this are far outside what the prior was trained for (noise over
+# twice its learned scale) and only make broken motion; a larger value is a typo.
 MAX_TEMPERATURE = 2.0
 
 
@@ -56,7 +57,7 @@ def check_temperature(temperature: float) -> float:
     the model was trained to match; T < 1 narrows it toward the mean (T = 0 is the mean itself):
     smoother transitions and more typical motion, less variety between samples.
     """
-    if isinstance(temperature, bool) or not isinstance(temperature, int | float):
+    if isinstance(temperature, bool) or not isinstance(temperature, numbers.Real):
         raise InputError(f"temperature must be a number, got {temperature!r}")
     value = float(temperature)
     if not 0.0 <= value <= MAX_TEMPERATURE:  # also rejects NaN

@@ -49,7 +49,8 @@ class MotionSequence:
     ``start_frame`` is where this motion begins inside the motion it was cut from (a streaming
     session's whole output, or :meth:`segment`'s parent); it is 0 for a whole motion. ``seed``,
     ``sample`` and ``temperature`` say how to reproduce it: the same texts, durations, seed,
-    ``num_samples``, temperature and slerp setting give the same motion. Instances compare by
+    ``num_samples``, temperature and the pipeline's slerp, joint-decoding and reference-resolution
+    settings give the same motion. Instances compare by
     identity (their arrays would make ``==`` ambiguous); compare ``features`` to compare motions.
     """
 
@@ -61,7 +62,7 @@ class MotionSequence:
     seed: int | None = None
     sample: int = 0
     start_frame: int = 0
-    temperature: float = 1.0
+    temperature: float | None = None  # the sampling temperature; None: not recorded
 
     def __post_init__(self) -> None:
         features = _frozen_array(self.features, (layout.NUM_FEATURES,), "features")
@@ -131,7 +132,7 @@ class MotionSequence:
         lines = [
             f"MotionSequence({self.num_frames} frames, {self.seconds:.2f} s at {self.fps} fps, "
             f"seed={self.seed}, sample={self.sample}"
-            + (f", temperature={self.temperature:g}" if self.temperature != 1.0 else "")
+            + (f", temperature={self.temperature:g}" if self.temperature is not None else "")
             + (f", start_frame={self.start_frame}" if self.start_frame else "")
             + f", {len(self.spans)} text(s), {len(self.chunks)} model segment(s))"
         ]

@@ -74,11 +74,10 @@ QUANTIZATIONS: tuple[str, ...] = ("int8", "bf16")
 MAX_NUM_SAMPLES = 256
 MAX_SEED = 2**63 - 1
 
-# The pipeline samples the prior's noise at 0.8 of its trained scale (the paper, and
-# ``seqmotion evaluate``, use 1). Measured on the shipped model (docs/generation.md): transition
-# fluency 1.55x real motion at 1.0, 1.47x at 0.8, for 10% less difference between two samples of
-# the same script and no change in context accuracy.
-DEFAULT_TEMPERATURE = 0.8
+# The pipeline samples the prior as trained, as the paper does. Lower temperatures smooth the
+# transitions a little but cost realism and variety (docs/generation.md: on the shipped model 0.8
+# takes transition fluency from 1.79x to 1.71x real motion, and FID from 0.43 to 0.60).
+DEFAULT_TEMPERATURE = 1.0
 
 # Tags that keep the noise and the length draws on separate random streams.
 _NOISE_STREAM = 0
@@ -207,6 +206,7 @@ class GenerationStream:
     num_segments: int = 0
 
     def __post_init__(self) -> None:
+        self.temperature = check_temperature(self.temperature)
         self.segments = [[] for _ in range(self.batch)]
 
     @property
@@ -229,7 +229,7 @@ class GenerationStream:
         texts = self._model_texts(item.text)
         if pieces is None:
             lengths = derived_generator(self.seed, _LENGTH_STREAM, self.num_texts)
-            counts_per_segment = [pipe.estimate_snippets(item.text, self.batch, lengths)]
+            counts_per_segment = [pipe.estimate_snippets(texts[0], self.batch, lengths)]  # the action read
         else:
             counts_per_segment = [torch.full((self.batch,), n, dtype=torch.int64) for n in pieces]
         for counts in counts_per_segment:
@@ -388,9 +388,9 @@ class SequentialMotionPipeline:
         ``slerp=True`` applies the official Slerp post-processing at every segment boundary.
         ``joint_decoding=False`` decodes every segment on its own as the official code does,
         instead of decoding the snippet codes as one sequence (see :class:`GenerationStream`).
-        ``temperature`` scales the latent sampling noise: 1 samples as trained (the paper), lower
-        values give smoother transitions and less variety, 0 the prior's mean; the default
-        :data:`DEFAULT_TEMPERATURE` (0.8) is measured in docs/generation.md.
+        ``temperature`` scales the latent sampling noise: 1 (the default) samples as trained, as
+        the paper does; lower values give smoother transitions and less variety, 0 the prior's
+        mean (measured in docs/generation.md).
         ``resolve_references`` (default on) generates a text that only asks for the other side
         ("now with the other hand") as the previous text with its sides swapped
         (:mod:`seqmotion.pipeline.references`); the result's spans keep the given texts.
@@ -424,8 +424,8 @@ class SequentialMotionPipeline:
     def stream(self, batch: int = 1, seed: int | None = 0, slerp: bool = False, joint_decoding: bool = True,
                temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True) -> GenerationStream:
         """A fresh :class:`GenerationStream` of ``batch`` motions (the low-level engine)."""
-        return GenerationStream(self, batch, resolve_seed(seed), bool(slerp), bool(joint_decoding),
-                                check_temperature(temperature), bool(resolve_references))
+        return GenerationStream(self, batch, resolve_seed(seed), bool(slerp), bool(joint_decoding), temperature,
+                                bool(resolve_references))
 
     def session(self, seed: int | None = 0, slerp: bool = False, joint_decoding: bool = True,
                 temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True) -> GenerationSession:

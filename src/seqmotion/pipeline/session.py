@@ -187,7 +187,8 @@ class GenerationSession:
 
     def __repr__(self) -> str:
         return (f"GenerationSession(seed={self.seed}, slerp={self.slerp}, joint_decoding={self.joint_decoding}, "
-                f"temperature={self.temperature:g}, {len(self._spans)} text(s), {self.num_frames} frames returned)")
+                f"temperature={self.temperature:g}, resolve_references={self.resolve_references}, "
+                f"{len(self._spans)} text(s), {self.num_frames} frames returned)")
 
 
 def _clip(spans: list[SegmentSpan], start: int, end: int) -> tuple[SegmentSpan, ...]:
