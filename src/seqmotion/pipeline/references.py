@@ -3,10 +3,10 @@
 A text such as "now do it with the other hand" names neither the action nor the side: both
 come from the previous text, and the side is the opposite of the one it named. The paper's model
 has to infer that from the previous text's sentence embedding and the previous motion's codes;
-the shipped small model does not learn the flip (it follows an explicit side 80% of the time,
-but "the other hand" comes out on the same side as before about as often as not; see
-docs/generation.md and docs/training.md). So by default the pipeline rewrites a *pure* side reference into the
-previous text with its sides swapped:
+the shipped small model does not learn the flip (it follows an explicit side about 80% of the
+time, but "the other hand" lands on either side about equally often; see docs/generation.md and
+docs/training.md). So by default the pipeline rewrites a *pure* side reference into the previous
+text with its sides swapped:
 
     "a woman touches her head with the left hand" -> "now the other hand"
     is generated as "a woman touches her head with the right hand"
@@ -15,17 +15,21 @@ Only texts that do nothing but refer back are rewritten, so "pick up the cup wit
 hand" (which says what to do) stays as it is. A text is a pure side reference when
 
 * it contains a side-reference phrase ("other / opposite hand, arm, foot, leg, side...",
-  "switch / swap hands, feet, sides"; "the other side of" is a place, not a limb),
-* it names no side itself, and
-* every word after its first generic verb ("do", "repeat", "use", "switch"...) is a function
-  word, a limb, or a referring word ("it", "same", "again", "this time"); without such a verb,
-  every word is (words before the verb are the subject: "the tall dancer does it again...").
+  "switch / swap hands, feet, sides"; "the other side of" is a place, not a limb), all of one
+  kind of body part;
+* it names no side itself and has no negation ("don't use the other hand");
+* apart from the reference phrases, every word from its first generic verb on ("do", "repeat",
+  "use", "switch"...) is a function word or a referring word ("it", "same", "again", "this
+  time"); the words before that verb are its subject and must end in a pronoun or a person noun
+  ("the tall dancer does it again ..."), so "he sits down and does the same with the other hand"
+  is not a pure reference. Without such a verb every word must be of that kind.
 
-The previous text must name a side on a limb ("left hand", "right foot", "the left index
-finger"); those words are swapped, other uses of left/right ("turn left", "point to the left
-side") are kept. Otherwise
-the text is left as it is and the model reads it as trained. Resolution chains: the previous
-text is the previous *resolved* text, so a second "now the other hand" swaps back.
+The previous text must name a side on a body part of the kind asked for ("the other foot" needs
+a foot or leg; "the other side" takes any): "left hand", "right foot", "the left index finger",
+"left and right arms". Those words are swapped; other uses of left/right ("turn left", "point to
+the left side", "the right hand side of the room") are kept. Otherwise the text is left as it is
+and the model reads it as trained. Resolution chains: the previous text is the previous
+*resolved* text, so a second "now the other hand" swaps back.
 
 Switch it off (``resolve_references=False``, ``--no-resolve-references``) to measure the model
 alone; the paper-protocol evaluation (``seqmotion evaluate``) never rewrites texts.
