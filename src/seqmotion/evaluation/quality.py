@@ -130,9 +130,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
-        temperature = check_temperature(args.temperature)
-        if args.spread_sequences < 0:
-            raise InputError(f"--spread-sequences must be >= 0, got {args.spread_sequences}")
+        temperature = check_temperature(args.temperature)  # spread_sequences: evaluate_quality checks it
         pipeline = SequentialMotionPipeline.from_pretrained(args.model, device="cpu")
         samples = load_sequential(args.data, args.split)
         if args.max_sequences is not None:

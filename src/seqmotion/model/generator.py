@@ -414,9 +414,9 @@ class SequentialMotionGenerator(nn.Module):
         temperature = check_temperature(temperature)
         noise = None
         if temperature > 0:
-            # Always drawn at full scale and then scaled, so every temperature uses the same ε.
+            # Drawn at full scale and then scaled, so every temperature uses the same ε.
             noise = torch.randn(steps, batch, self.config.latent_dim, generator=generator)
-            noise = (noise * temperature if temperature != 1.0 else noise).to(device, dtype)
+            noise = (noise * temperature).to(device, dtype)
         codes = self._rollout_sample(cond, start, positions, noise, steps)
         codes = codes * length_mask(counts, steps).unsqueeze(-1).to(dtype)
         if not decode:
