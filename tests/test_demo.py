@@ -12,7 +12,8 @@ from seqmotion.pretrained import default_model_dir, resolve_model_dir
 def test_shipped_default_model_is_complete():
     folder = resolve_model_dir("default")
     assert folder == default_model_dir()
-    for name in ("model_config.json", "normalizer.safetensors", "generator.safetensors", "length.safetensors"):
+    for name in ("model_config.json", "normalizer.safetensors", "generator.safetensors", "decoder.safetensors",
+                 "length.safetensors"):
         assert (folder / name).is_file(), name
     assert sum(p.stat().st_size for p in folder.iterdir()) < 25 * 2**20
 

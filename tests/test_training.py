@@ -27,11 +27,17 @@ from seqmotion.data import (
     write_split,
 )
 from seqmotion.errors import InputError
-from seqmotion.model import FrozenTextFeatureCache, ModelConfig, MotionAutoencoder, SequentialMotionGenerator
+from seqmotion.model import (
+    FrozenTextFeatureCache,
+    ModelConfig,
+    MotionAutoencoder,
+    SequentialMotionGenerator,
+    decoder_refinement_loss,
+)
 from seqmotion.pretrained import load_normalizer
 from seqmotion.representation import compute_mean_std
 from seqmotion.training.autoencoder_trainer import train_autoencoder
-from seqmotion.training.checkpoint import load_json, load_weights
+from seqmotion.training.checkpoint import file_sha256, load_json, load_metadata, load_weights, save_weights
 from seqmotion.training.config import (
     AutoencoderTrainConfig,
     GeneratorTrainConfig,
@@ -52,6 +58,7 @@ from seqmotion.training.datasets import (
     load_split,
     training_normalizer,
 )
+from seqmotion.training.decoder_trainer import sequence_windows, train_decoder
 from seqmotion.training.generator_trainer import (
     CurriculumState,
     LengthCurriculum,
@@ -268,7 +275,7 @@ def test_collate_pairs_pads_each_half_to_its_longest(small_data: Path) -> None:
 
 
 def test_train_configs_round_trip_and_reject_bad_values() -> None:
-    for stage in ("autoencoder", "generator", "length"):
+    for stage in ("autoencoder", "generator", "decoder", "length"):
         for preset in ("paper", "small", "tiny"):
             config = train_preset(stage, preset)
             assert StageTrainConfig.from_dict(json.loads(json.dumps(config.to_dict()))) == config
@@ -706,3 +713,133 @@ def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path
     code, _, err = run_cli(["train", "generator", "--preset", "tiny", "--data", str(corpus / "humanml3d"),
                             "--out", str(hml_run)], capsys)
     assert_one_line_error(code, err, "--mode t2m")
+
+
+# The optional decoder refinement stage ------------------------------------------------------
+
+
+def test_decoder_refinement_loss_scores_flicker_that_l1_reconstruction_misses() -> None:
+    still = torch.zeros(2, 8, 3)
+    flicker = still.clone()
+    flicker[:, 1::2] = 0.1  # every other frame off by 0.1
+    offset = still + 0.05  # the same error every frame: no flicker
+    a = decoder_refinement_loss(still, flicker, lambda_velocity=2.0)
+    b = decoder_refinement_loss(still, offset, lambda_velocity=2.0)
+    assert a.reconstruction.item() == pytest.approx(0.05) and b.reconstruction.item() == pytest.approx(0.05)
+    assert a.velocity.item() == pytest.approx(0.1) and b.velocity.item() == pytest.approx(0.0, abs=1e-7)
+    assert a.total.item() == pytest.approx(0.05 + 2 * 0.1)
+    assert set(a.as_floats()) == {"decoder_total", "decoder_reconstruction", "decoder_velocity"}
+    with pytest.raises(InputError, match="windows"):
+        decoder_refinement_loss(still[:, :1], still[:, :1], 1.0)
+
+
+def test_sequence_windows_cross_text_boundaries(small_data: Path) -> None:
+    data = load_split(small_data, "train")
+    normalizer = training_normalizer(small_data)
+    windows = sequence_windows(small_data, "train", "sequential", normalizer, 8)
+    lengths = [sum(len(data.motions[i]) for i in members) for members in data.sequences]
+    assert len(windows) == sum(max(n - 8 + 1, 0) for n in lengths)
+    # The window that starts 4 frames before the first sequence's first boundary holds both segments.
+    first, second = (data.motions[i] for i in data.sequences[0][:2])
+    boundary = len(first)
+    expected = normalizer.normalize(np.concatenate([first[boundary - 4:], second[:4]]))
+    np.testing.assert_allclose(windows[boundary - 4].numpy(), expected, rtol=1e-6, atol=1e-6)
+
+
+@pytest.fixture(scope="session")
+def trained_generator(small_data: Path, trained_autoencoder: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A model folder with a tiny autoencoder and generator (copy it before use)."""
+    run = fresh_folder(trained_autoencoder, tmp_path_factory.mktemp("gen") / "run")
+    train_generator(small_data, run, TINY, tiny_generator_config(epochs=1), text_features=fake_cache(TINY))
+    return run
+
+
+def test_decoder_stage_refines_only_the_decoder_and_the_pipeline_loads_it(small_data: Path, trained_generator: Path,
+                                                                           tmp_path: Path) -> None:
+    from seqmotion.pipeline import SequentialMotionPipeline
+
+    run = tmp_path / "run"
+    shutil.copytree(trained_generator, run)
+    generator = load_weights(run / "generator.safetensors")
+    result = train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"))
+    assert result.steps == 6 and result.stop_reason == "max_steps"
+    assert load_weights(run / "generator.safetensors").keys() == generator.keys()  # untouched
+    refined = load_weights(run / "decoder.safetensors")
+    assert refined.keys() == {k.removeprefix("autoencoder.decoder.") for k in generator
+                              if k.startswith("autoencoder.decoder.")}
+    assert not torch.equal(refined["out.weight"], generator["autoencoder.decoder.out.weight"])
+    assert load_metadata(run / "decoder.safetensors")["generator_sha256"] == file_sha256(run / "generator.safetensors")
+    record = load_json(run / "train_decoder.json")
+    assert record["train_config"]["stage"] == "decoder" and record["data"]["train_windows"] > 0
+
+    pipe = SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))
+    decoder = pipe.model.autoencoder.decoder.state_dict()
+    assert all(torch.equal(decoder[k], refined[k]) for k in refined)
+    # The encoder, hence the meaning of every snippet code, is the generator's.
+    encoder = pipe.model.autoencoder.encoder.state_dict()
+    assert all(torch.equal(encoder[k], generator[f"autoencoder.encoder.{k}"]) for k in encoder)
+    # refined_decoder=False: the generator stage's decoder, the paper's model.
+    paper = SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY),
+                                                     refined_decoder=False)
+    own = paper.model.autoencoder.decoder.state_dict()
+    assert all(torch.equal(own[k], generator[f"autoencoder.decoder.{k}"]) for k in own)
+
+
+def test_a_refined_decoder_is_never_paired_with_a_retrained_generator(small_data: Path, trained_generator: Path,
+                                                                      tmp_path: Path) -> None:
+    from seqmotion.errors import CheckpointError
+    from seqmotion.pipeline import SequentialMotionPipeline
+
+    run = tmp_path / "run"
+    shutil.copytree(trained_generator, run)
+    config = dataclasses.replace(train_preset("decoder", "tiny"), max_steps=3)
+    train_decoder(small_data, run, TINY, config)
+    # "Retrain" the generator: its file changes while the refinement's resume state is still there.
+    weights = load_weights(run / "generator.safetensors")
+    weights["autoencoder.decoder.out.bias"] = weights["autoencoder.decoder.out.bias"] + 1.0
+    save_weights(run / "generator.safetensors", weights)
+    with pytest.raises(CheckpointError, match="train decoder"):
+        SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))
+    SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY), refined_decoder=False)
+    with pytest.raises(InputError, match="--no-resume"):
+        train_decoder(small_data, run, TINY, config)
+    train_decoder(small_data, run, TINY, config, resume=False)
+    SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))  # pairs again
+
+
+def test_decoder_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Path, trained_generator: Path,
+                                                                 tmp_path: Path) -> None:
+    config = dataclasses.replace(train_preset("decoder", "tiny"), max_steps=7, checkpoint_every=100)
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    shutil.copytree(trained_generator, whole)
+    shutil.copytree(trained_generator, killed)
+    train_decoder(small_data, whole, TINY, config)
+    train_decoder(small_data, killed, TINY, dataclasses.replace(config, max_steps=3))
+    torch.manual_seed(99)
+    assert train_decoder(small_data, killed, TINY, config).steps == 7
+    a, b = load_weights(whole / "decoder.safetensors"), load_weights(killed / "decoder.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_decoder_stage_needs_a_trained_generator(small_data: Path, trained_autoencoder: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    run = fresh_folder(trained_autoencoder, tmp_path / "run")
+    code, _, err = run_cli(["train", "decoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run)],
+                           capsys)
+    assert_one_line_error(code, err, "train the generator stage first")
+    code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
+                            "--lambda-velocity", "2"], capsys)
+    assert_one_line_error(code, err, "--lambda-velocity only applies to the decoder stage")
+    with pytest.raises(InputError, match="lambda_velocity"):
+        dataclasses.replace(train_preset("decoder", "tiny"), lambda_velocity=-1.0)
+
+
+def test_cli_refines_the_decoder_and_records_the_command(small_data: Path, trained_generator: Path, tmp_path: Path,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "run"
+    shutil.copytree(trained_generator, run)
+    code, out, _ = run_cli(["train", "decoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
+                            "--lambda-velocity", "0.5", "--device", "cpu"], capsys)
+    assert code == 0 and "decoder: 6 steps" in out
+    record = load_json(run / "train_decoder.json")
+    assert record["train_config"]["lambda_velocity"] == 0.5 and "--lambda-velocity 0.5" in record["command"]

@@ -7,6 +7,8 @@ Training writes, and :class:`~seqmotion.pipeline.SequentialMotionPipeline` reads
       normalizer.safetensors     mean / std the features were normalised with (263,)
       autoencoder.safetensors    stage 1: motion autoencoder
       generator.safetensors      stage 2: the full generator (autoencoder included, fine-tuned decoder)
+      decoder.safetensors        optional stage after 2: a refined motion decoder that replaces the
+                                 generator's; it names (by SHA-256) the generator file it was refined from
       length.safetensors         stage 3: text-to-length estimator (optional)
       train_<stage>.json         how each stage was trained (config, data, wall time, command)
 
@@ -23,13 +25,16 @@ import torch
 
 from seqmotion.errors import CheckpointError, InputError
 from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import load_weights, save_weights
+from seqmotion.training.checkpoint import file_sha256, load_metadata, load_weights, save_weights
 
 MODEL_CONFIG_FILE = "model_config.json"
 NORMALIZER_FILE = "normalizer.safetensors"
 AUTOENCODER_FILE = "autoencoder.safetensors"
 GENERATOR_FILE = "generator.safetensors"
 LENGTH_FILE = "length.safetensors"
+DECODER_FILE = "decoder.safetensors"
+# Metadata key of DECODER_FILE: the SHA-256 of the GENERATOR_FILE whose decoder it refines.
+REFINED_FROM_KEY = "generator_sha256"
 DEFAULT_NAME = "default"
 
 
@@ -66,3 +71,27 @@ def load_normalizer(folder: str | os.PathLike[str], file_name: str = NORMALIZER_
         return Normalizer(tensors["mean"].numpy(), tensors["std"].numpy())
     except InputError as exc:  # wrong shape, zero std, NaN
         raise CheckpointError(f"bad normaliser in {path}: {exc}") from exc
+
+
+def load_refined_decoder(folder: str | os.PathLike[str]) -> dict[str, torch.Tensor] | None:
+    """The state dict of the folder's refined :class:`~seqmotion.model.autoencoder.MotionDecoder`, or None.
+
+    The decoder must have been refined from the folder's current generator: a generator
+    retrained since then has a decoder of its own, and the old refinement would not match it.
+    """
+    folder = Path(folder)
+    path = folder / DECODER_FILE
+    if not path.is_file():
+        return None
+    refined_from = load_metadata(path).get(REFINED_FROM_KEY)
+    if refined_from is None:
+        raise CheckpointError(f"{path} does not say which generator it was refined from ({REFINED_FROM_KEY})")
+    generator = folder / GENERATOR_FILE
+    if not generator.is_file():
+        raise CheckpointError(f"{path} refines a generator, but {generator} is missing")
+    if refined_from != file_sha256(generator):
+        raise CheckpointError(
+            f"{path} was refined from another {GENERATOR_FILE} than the one in {folder} (the generator was "
+            f"retrained since); run `seqmotion train decoder` on this folder again, or delete {DECODER_FILE}"
+        )
+    return load_weights(path)

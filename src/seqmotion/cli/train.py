@@ -1,8 +1,10 @@
-"""``seqmotion train {autoencoder,generator,length,evaluator}``: train one stage into a folder.
+"""``seqmotion train {autoencoder,generator,decoder,length,evaluator}``: train one stage into a folder.
 
-The three model stages share one ``--out`` folder and must be given the same ``--preset``,
+The model stages share one ``--out`` folder and must be given the same ``--preset``,
 ``--mode`` and ablation options (the folder's ``model_config.json`` records them and a mismatch
-is refused). Training resumes from the folder's ``state/`` unless ``--no-resume``. Under
+is refused). ``decoder`` is optional and ours: after the generator, it refines the motion
+decoder alone on real motion with a velocity term (:mod:`seqmotion.training.decoder_trainer`).
+Training resumes from the folder's ``state/`` unless ``--no-resume``. Under
 ``torchrun --nproc_per_node N -m seqmotion.cli train ...`` the model stages run data-parallel.
 
 ``evaluator`` trains the text-motion matching evaluator that ``seqmotion evaluate`` uses into
@@ -45,12 +47,13 @@ def _non_negative_float(text: str) -> float:
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "train",
-        help="train the autoencoder, generator or length estimator of a model, or an evaluator",
+        help="train the autoencoder, generator, decoder or length estimator of a model, or an evaluator",
         description="Train one stage of a model into the model folder --out: first 'autoencoder', then "
-        "'generator' (reads the folder's autoencoder), and 'length' (independent). --data is a sequential "
-        "dataset (the built-in corpus, or the paper's layout) or a HumanML3D folder. The 'small' preset "
-        "trains all three stages on the built-in corpus in about 90 minutes on two CPU cores. 'evaluator' trains "
-        "the text-motion matching evaluator of `seqmotion evaluate` into its own folder.",
+        "'generator' (reads the folder's autoencoder), then optionally 'decoder' (refines the generator's motion "
+        "decoder on real motion for smoother transitions; not in the paper), and 'length' (independent). --data "
+        "is a sequential dataset (the built-in corpus, or the paper's layout) or a HumanML3D folder. The 'small' "
+        "preset trains all four stages on the built-in corpus in about 95 minutes on two CPU cores. 'evaluator' "
+        "trains the text-motion matching evaluator of `seqmotion evaluate` into its own folder.",
     )
     parser.add_argument("stage", choices=STAGES, help="which stage to train")
     parser.add_argument("--data", type=Path, required=True, metavar="DIR",
@@ -91,6 +94,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 "docs/training.md; the shipped default is trained without it)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
+    extension.add_argument("--lambda-velocity", type=_non_negative_float, default=None, metavar="X",
+                           help="decoder: weight of the frame-to-frame velocity term (default 1.0)")
     extension.add_argument("--repeat-other-side", type=positive_int, default=None, metavar="N",
                            help="generator: list each training pair whose second text means the other side of "
                                 "the first (\"now with the other hand\", built-in corpus labels) N times")
@@ -147,11 +152,13 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
         changes["max_steps"] = args.max_steps
     if args.epochs is not None:
         changes["epochs"] = args.epochs
-    for flag, field, value in (("--repeat-other-side", "other_side_repeats", args.repeat_other_side),
-                               ("--final-stage-sub-epochs", "final_stage_sub_epochs", args.final_stage_sub_epochs)):
+    for flag, stage, field, value in (
+            ("--repeat-other-side", "generator", "other_side_repeats", args.repeat_other_side),
+            ("--final-stage-sub-epochs", "generator", "final_stage_sub_epochs", args.final_stage_sub_epochs),
+            ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity)):
         if value is not None:
-            if args.stage != "generator":
-                raise InputError(f"{flag} only applies to the generator stage")
+            if args.stage != stage:
+                raise InputError(f"{flag} only applies to the {stage} stage")
             changes[field] = value
     return dataclasses.replace(config, **changes)
 
@@ -168,7 +175,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
         command += ["--mode", args.mode]
     for flag, value in (("--max-steps", args.max_steps), ("--epochs", args.epochs), ("--threads", args.threads),
                         ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans),
-                        ("--repeat-other-side", args.repeat_other_side),
+                        ("--repeat-other-side", args.repeat_other_side), ("--lambda-velocity", args.lambda_velocity),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs)):
         if value is not None:
             command += [flag, str(value)]
@@ -182,6 +189,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     # The trainers pull in the model and torch.distributed; import them only when training.
     from seqmotion.training.autoencoder_trainer import train_autoencoder
+    from seqmotion.training.decoder_trainer import train_decoder
     from seqmotion.training.distributed import setup_runtime, teardown_runtime
     from seqmotion.training.generator_trainer import train_generator
     from seqmotion.training.length_trainer import train_length
@@ -200,7 +208,8 @@ def run(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     if model_config is None:
         return _run_evaluator(args, train_config)
-    trainers = {"autoencoder": train_autoencoder, "generator": train_generator, "length": train_length}
+    trainers = {"autoencoder": train_autoencoder, "generator": train_generator, "decoder": train_decoder,
+                "length": train_length}
     runtime = setup_runtime(args.device)
     try:
         result = trainers[args.stage](args.data, args.out, model_config, train_config, runtime=runtime,

@@ -6,7 +6,14 @@ VAE), :mod:`.transition` (transition reasoning, Eq. 3-4), :mod:`.losses` (Eq. 5-
 :mod:`.length` (text-to-length) and :mod:`.generator`, which ties them together.
 """
 
-from seqmotion.model.autoencoder import AutoencoderLosses, AutoencoderOutput, MotionAutoencoder, autoencoder_loss
+from seqmotion.model.autoencoder import (
+    AutoencoderLosses,
+    AutoencoderOutput,
+    DecoderRefinementLosses,
+    MotionAutoencoder,
+    autoencoder_loss,
+    decoder_refinement_loss,
+)
 from seqmotion.model.config import CONFIG_VERSION, PRESET_NAMES, ModelConfig
 from seqmotion.model.generator import (
     MAX_TEMPERATURE,
@@ -38,6 +45,7 @@ __all__ = [
     "AutoencoderLosses",
     "AutoencoderOutput",
     "ClipTextEncoder",
+    "DecoderRefinementLosses",
     "FrozenTextFeatureCache",
     "GeneratedSegment",
     "GeneratorLosses",
@@ -54,6 +62,7 @@ __all__ = [
     "autoencoder_loss",
     "build_text_feature_cache",
     "check_temperature",
+    "decoder_refinement_loss",
     "join_texts",
     "length_loss",
     "sample_num_snippets",

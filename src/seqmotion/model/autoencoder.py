@@ -14,6 +14,14 @@ What we add: ``encode`` / ``decode`` take optional lengths and zero the padded f
 hidden frames they would reach) between layers. The result for each sample is then exactly the
 result of running that sample alone, unpadded, so padding a batch changes nothing; the official
 code lets padding leak into the last code / last frames of shorter samples.
+
+Also ours (not in the paper): :func:`decoder_refinement_loss`, the loss of an optional stage
+after the generator that retrains the decoder alone, encoder frozen, on windows that cross text
+boundaries. An L1 reconstruction scores every frame on its own, so the decoder is free to let
+a pose that should hold still flicker by a few hundredths of a unit from frame to frame; at a
+text boundary, where the corpus's motions come to rest, that flicker is most of the transition
+fluency the paper measures (the shipped model's reconstruction of *real* motion scored 1.9x the
+real motion's fluency). A velocity term, L1 between the frame-to-frame changes, removes it.
 """
 
 from __future__ import annotations
@@ -154,6 +162,32 @@ def autoencoder_loss(
         smoothness = output.codes.new_zeros(())
     total = reconstruction + lambda_sparsity * sparsity + lambda_smooth * smoothness
     return AutoencoderLosses(total=total, reconstruction=reconstruction, sparsity=sparsity, smoothness=smoothness)
+
+
+@dataclasses.dataclass(frozen=True)
+class DecoderRefinementLosses:
+    total: torch.Tensor
+    reconstruction: torch.Tensor
+    velocity: torch.Tensor
+
+    def as_floats(self) -> dict[str, float]:
+        """Plain numbers for logging."""
+        return {f"decoder_{f.name}": float(getattr(self, f.name).detach()) for f in dataclasses.fields(self)}
+
+
+def decoder_refinement_loss(target: torch.Tensor, reconstruction: torch.Tensor,
+                            lambda_velocity: float) -> DecoderRefinementLosses:
+    """L1(reconstruction, target) + λ_velocity · L1(Δreconstruction, Δtarget), Δ = frame-to-frame change.
+
+    Both are (B, T, 263) normalised windows without padding (T >= 2 for the velocity term).
+    """
+    if target.shape != reconstruction.shape or target.ndim != 3 or target.shape[1] < 2:
+        raise InputError(f"target and reconstruction must be equal (B, T >= 2, D) windows, got "
+                         f"{tuple(target.shape)} and {tuple(reconstruction.shape)}")
+    rec_loss = nn.functional.l1_loss(reconstruction, target)
+    velocity = nn.functional.l1_loss(reconstruction.diff(dim=1), target.diff(dim=1))
+    total = rec_loss + lambda_velocity * velocity
+    return DecoderRefinementLosses(total=total, reconstruction=rec_loss, velocity=velocity)
 
 
 def _check_motion(features: torch.Tensor, config: ModelConfig) -> None:

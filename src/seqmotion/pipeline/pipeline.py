@@ -75,8 +75,8 @@ MAX_NUM_SAMPLES = 256
 MAX_SEED = 2**63 - 1
 
 # The pipeline samples the prior as trained, as the paper does. Lower temperatures smooth the
-# transitions a little but cost realism and variety (docs/generation.md: on the shipped model 0.8
-# takes transition fluency from 1.79x to 1.71x real motion, and FID from 0.43 to 0.60).
+# transitions but cost realism and variety (docs/generation.md: on the shipped model 0.8 takes
+# transition fluency from 1.32x to 1.23x real motion, and FID from 0.66 to 0.87).
 DEFAULT_TEMPERATURE = 1.0
 
 # Tags that keep the noise and the length draws on separate random streams.
@@ -146,8 +146,10 @@ def cast_rollout_bf16(model: SequentialMotionGenerator) -> None:
             child.to(torch.bfloat16)
 
 
-def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> None:
-    tensors = load_weights(path)
+def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str,
+                        tensors: dict[str, torch.Tensor] | None = None) -> None:
+    """Load ``path`` (or its already-read ``tensors``) into ``module``, naming what does not fit."""
+    tensors = load_weights(path) if tensors is None else tensors
     expected = module.state_dict()
     missing = sorted(set(expected) - set(tensors))
     unexpected = sorted(set(tensors) - set(expected))
@@ -333,8 +335,13 @@ class SequentialMotionPipeline:
     def from_pretrained(cls, model: str | os.PathLike[str] = pretrained.DEFAULT_NAME, device: str = "auto",
                         quantize: Quantization | None = None, text_features: FrozenTextFeatureCache | None = None,
                         clip_source: str | os.PathLike[str] = CLIP_DEFAULT_SOURCE,
-                        glove_dir: str | os.PathLike[str] | None = None) -> SequentialMotionPipeline:
+                        glove_dir: str | os.PathLike[str] | None = None,
+                        refined_decoder: bool = True) -> SequentialMotionPipeline:
         """Load a model folder (``"default"``: the shipped model; see :mod:`seqmotion.pretrained`).
+
+        A folder with a refined decoder (``seqmotion train decoder``; the shipped model has one)
+        decodes with it; ``refined_decoder=False`` keeps the generator stage's own decoder, the
+        paper's model (docs/training.md measures both).
 
         ``device`` is ``"auto"`` (CUDA if available), ``"cpu"`` or ``"cuda[:i]"``.
         ``quantize="int8"`` applies int8 dynamic quantisation (CPU only); ``"bf16"`` runs
@@ -354,6 +361,9 @@ class SequentialMotionPipeline:
         normalizer = pretrained.load_normalizer(folder)
         generator = SequentialMotionGenerator(config)
         _load_module_weights(generator, folder / pretrained.GENERATOR_FILE)
+        refined = pretrained.load_refined_decoder(folder) if refined_decoder else None
+        if refined is not None:
+            _load_module_weights(generator.autoencoder.decoder, folder / pretrained.DECODER_FILE, refined)
         estimator = None
         if (folder / pretrained.LENGTH_FILE).is_file():
             estimator = LengthEstimator(config)

@@ -16,6 +16,7 @@ renamed, so a killed job leaves the previous complete checkpoint in place.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import pickle
@@ -24,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors import SafetensorError
+from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 
 from seqmotion.errors import CheckpointError
@@ -47,6 +48,27 @@ def load_weights(path: str | os.PathLike[str]) -> dict[str, torch.Tensor]:
         return load_file(str(p))
     except (SafetensorError, OSError, ValueError) as exc:
         raise CheckpointError(f"cannot read {p} as safetensors: {exc}") from exc
+
+
+def load_metadata(path: str | os.PathLike[str]) -> dict[str, str]:
+    """The string metadata a safetensors file was saved with (empty if none)."""
+    p = Path(path)
+    if not p.exists():
+        raise CheckpointError(f"weights file not found: {p}")
+    try:
+        with safe_open(str(p), framework="pt") as handle:
+            return dict(handle.metadata() or {})
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise CheckpointError(f"cannot read {p} as safetensors: {exc}") from exc
+
+
+def file_sha256(path: str | os.PathLike[str]) -> str:
+    """Hex SHA-256 of a file's bytes (read in 1 MiB blocks)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def save_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:

@@ -2,8 +2,9 @@
 
 One small frozen dataclass per stage, saved as JSON in ``train_<stage>.json`` beside the
 weights. The ``paper`` presets are the official recipes (SPECS §0, §2.3); ``small`` fits the
-three stages of the shipped default into about 90 minutes on two CPU cores on the built-in
-corpus (measured, see the preset's comment); ``tiny`` runs in seconds for tests.
+stages of the shipped default into about 95 minutes on two CPU cores on the built-in corpus
+(measured, see the preset's comment); ``tiny`` runs in seconds for tests. The ``decoder``
+stage is ours (:mod:`seqmotion.training.decoder_trainer`), so no preset of it is official.
 
 The length curriculum's rule (start length, sub-epoch limit, patience, rise tolerance, on/off)
 belongs to the model config (:class:`~seqmotion.model.ModelConfig`), which records which
@@ -21,7 +22,7 @@ from typing import Any, Literal, get_args
 from seqmotion.errors import CheckpointError, InputError
 from seqmotion.model.config import PRESET_NAMES, ModelConfig
 
-Stage = Literal["autoencoder", "generator", "length", "evaluator"]
+Stage = Literal["autoencoder", "generator", "decoder", "length", "evaluator"]
 STAGES: tuple[Stage, ...] = get_args(Stage)
 TRAIN_CONFIG_VERSION = 1
 
@@ -156,6 +157,28 @@ class GeneratorTrainConfig(StageTrainConfig):
 
 
 @dataclasses.dataclass(frozen=True)
+class DecoderTrainConfig(StageTrainConfig):
+    """Optional stage after the generator (ours, not the paper's): the decoder alone, encoder frozen.
+
+    Windows of ``window`` frames of whole real sequences, so that most cross a text boundary;
+    loss :func:`~seqmotion.model.decoder_refinement_loss` with weight ``lambda_velocity``.
+    """
+
+    lr: float = 1e-4
+    batch_size: int = 64
+    epochs: int | None = None
+    window: int = 48
+    lambda_velocity: float = 1.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.window < 4 or self.window % 4:
+            raise InputError(f"window must be a positive multiple of 4 frames, got {self.window}")
+        if not self.lambda_velocity >= 0:
+            raise InputError(f"lambda_velocity must be >= 0, got {self.lambda_velocity}")
+
+
+@dataclasses.dataclass(frozen=True)
 class LengthTrainConfig(StageTrainConfig):
     """Stage 3, T2M's ``length_est_bigru``: cross-entropy on the snippet count, clip 0.5."""
 
@@ -186,6 +209,7 @@ class EvaluatorTrainConfig(StageTrainConfig):
 _CLASS_OF_STAGE: dict[str, type[StageTrainConfig]] = {
     "autoencoder": AutoencoderTrainConfig,
     "generator": GeneratorTrainConfig,
+    "decoder": DecoderTrainConfig,
     "length": LengthTrainConfig,
     "evaluator": EvaluatorTrainConfig,
 }
@@ -221,15 +245,20 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {
         "autoencoder": {"lr": 1e-4, "batch_size": 128, "epochs": 270, "window": 24, "checkpoint_every": 2000},
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "checkpoint_every": 1000},
+        # Not in the paper (the official code stops after the generator): twice "small"'s budget.
+        "decoder": {"lr": 1e-4, "batch_size": 128, "epochs": None, "max_steps": 6000, "window": 48,
+                    "val_max_batches": 20, "log_every": 100, "checkpoint_every": 1000},
         "length": {"lr": 1e-4, "batch_size": 64, "epochs": 300, "grad_clip": 0.5, "checkpoint_every": 2000},
         "evaluator": {"lr": 1e-4, "batch_size": 32, "epochs": 300, "checkpoint_every": 2000},
     },
-    # About 90 minutes for all three stages on 2 CPU cores and the built-in corpus, measured on
+    # About 95 minutes for all four stages on 2 CPU cores and the built-in corpus, measured on
     # its 17,000 segments (docs/training.md): autoencoder 15,000 steps at ~0.05-0.09 s (21 min;
     # 1,000 steps left the feet jittering, 5,000 still doubled the reconstruction error);
     # generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4 sub-epochs of at
     # most 130 steps at 0.5-1 s (67 min; a longer last stage, final_stage_sub_epochs=10, measured
-    # no better: docs/training.md); length 20 epochs of ~210 steps at ~0.03 s (2 min).
+    # no better: docs/training.md); decoder 3,000 steps at ~0.05 s (3 min; 1,000 steps left the
+    # transition fluency at 1.38x real motion instead of 1.32x); length 20 epochs of ~210 steps at
+    # ~0.03 s (2 min).
     # lr is raised over the paper's where the budget is steps, not epochs.
     "small": {
         "autoencoder": {"lr": 3e-4, "batch_size": 128, "epochs": None, "max_steps": 15000, "window": 24,
@@ -237,6 +266,8 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "curriculum_step": 4,
                       "max_sub_epochs": 4, "sub_epoch_steps": 130, "val_max_batches": 6, "log_every": 50,
                       "checkpoint_every": 200},
+        "decoder": {"lr": 1e-4, "batch_size": 64, "epochs": None, "max_steps": 3000, "window": 48,
+                    "val_max_batches": 20, "log_every": 100, "checkpoint_every": 500},
         "length": {"lr": 1e-3, "batch_size": 64, "epochs": 20, "grad_clip": 0.5, "val_max_batches": 20,
                    "log_every": 100, "checkpoint_every": 1000},
         "evaluator": {"lr": 3e-4, "batch_size": 32, "epochs": 8, "val_max_batches": 20, "log_every": 50,
@@ -249,6 +280,8 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "generator": {"lr": 1e-3, "batch_size": 4, "epochs": 6, "grad_clip": 0.5, "curriculum_step": 8,
                       "max_sub_epochs": 2, "sub_epoch_steps": 3, "val_max_batches": 2, "log_every": 2,
                       "checkpoint_every": 4, "progress": False},
+        "decoder": {"lr": 1e-3, "batch_size": 4, "epochs": None, "max_steps": 6, "window": 8, "log_every": 2,
+                    "checkpoint_every": 3, "progress": False},
         "length": {"lr": 1e-3, "batch_size": 8, "epochs": 2, "grad_clip": 0.5, "log_every": 2,
                    "checkpoint_every": 4, "progress": False},
         "evaluator": {"lr": 1e-3, "batch_size": 4, "epochs": 2, "log_every": 2, "checkpoint_every": 4,

@@ -42,7 +42,7 @@ from seqmotion.model import (
     SequentialMotionGenerator,
     join_texts,
 )
-from seqmotion.pretrained import AUTOENCODER_FILE, GENERATOR_FILE
+from seqmotion.pretrained import AUTOENCODER_FILE, DECODER_FILE, GENERATOR_FILE
 from seqmotion.representation import Normalizer
 from seqmotion.training.checkpoint import load_weights, save_weights
 from seqmotion.training.config import GeneratorTrainConfig, curriculum_stages
@@ -238,6 +238,10 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
             f"{ae_path} not found: train the autoencoder into this folder first (seqmotion train autoencoder "
             f"--out {run} ...)"
         )
+    if (run / DECODER_FILE).is_file() and runtime.is_main:
+        log.warning("%s holds a decoder refined from an earlier generator; once this stage writes a new generator, "
+                    "run `seqmotion train decoder --out %s ...` again (the pipeline refuses the stale pair)",
+                    run, run)
     normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
     train_set, val_set, collate, text_pairs = _generator_data(data_root, data_format, normalizer, model_config,
                                                                train_config.other_side_repeats)

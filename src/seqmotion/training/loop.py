@@ -1,7 +1,7 @@
 """The loop every training stage shares, and the model folder it trains into.
 
 :class:`TrainingLoop` runs optimiser steps over a dataset, one epoch at a time, and owns
-everything that is the same for the three stages:
+everything that is the same for every stage:
 
 * **resume after a kill**: ``state/<stage>_latest.pt`` holds the weights, optimiser, grad
   scaler, RNG states, the step / epoch / batch-in-epoch counters and the stage's own
