@@ -37,7 +37,14 @@ from seqmotion.model import (
 from seqmotion.pretrained import load_normalizer
 from seqmotion.representation import compute_mean_std
 from seqmotion.training.autoencoder_trainer import train_autoencoder
-from seqmotion.training.checkpoint import file_sha256, load_json, load_metadata, load_weights, save_weights
+from seqmotion.training.checkpoint import (
+    file_sha256,
+    load_json,
+    load_metadata,
+    load_weights,
+    save_json,
+    save_weights,
+)
 from seqmotion.training.config import (
     AutoencoderTrainConfig,
     GeneratorTrainConfig,
@@ -58,7 +65,7 @@ from seqmotion.training.datasets import (
     load_split,
     training_normalizer,
 )
-from seqmotion.training.decoder_trainer import sequence_windows, train_decoder
+from seqmotion.training.decoder_trainer import boundary_window_share, sequence_windows, train_decoder
 from seqmotion.training.generator_trainer import (
     CurriculumState,
     LengthCurriculum,
@@ -736,7 +743,7 @@ def test_decoder_refinement_loss_scores_flicker_that_l1_reconstruction_misses() 
 def test_sequence_windows_cross_text_boundaries(small_data: Path) -> None:
     data = load_split(small_data, "train")
     normalizer = training_normalizer(small_data)
-    windows = sequence_windows(small_data, "train", "sequential", normalizer, 8)
+    windows = sequence_windows(data, normalizer, 8)
     lengths = [sum(len(data.motions[i]) for i in members) for members in data.sequences]
     assert len(windows) == sum(max(n - 8 + 1, 0) for n in lengths)
     # The window that starts 4 frames before the first sequence's first boundary holds both segments.
@@ -744,6 +751,13 @@ def test_sequence_windows_cross_text_boundaries(small_data: Path) -> None:
     boundary = len(first)
     expected = normalizer.normalize(np.concatenate([first[boundary - 4:], second[:4]]))
     np.testing.assert_allclose(windows[boundary - 4].numpy(), expected, rtol=1e-6, atol=1e-6)
+    # Counted by brute force: a window crosses a boundary when it holds both of its frames.
+    crossing = 0
+    for members in data.sequences:
+        ends = np.cumsum([len(data.motions[i]) for i in members])
+        crossing += sum(any(start < b < start + 8 for b in ends[:-1]) for start in range(ends[-1] - 8 + 1))
+    assert boundary_window_share(data, 8) == pytest.approx(crossing / len(windows))
+    assert 0 < boundary_window_share(data, 8) < boundary_window_share(data, 24) <= 1
 
 
 @pytest.fixture(scope="session")
@@ -807,6 +821,35 @@ def test_a_refined_decoder_is_never_paired_with_a_retrained_generator(small_data
     SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))  # pairs again
 
 
+def test_an_unfinished_or_unlabelled_refinement_is_refused(small_data: Path, trained_generator: Path,
+                                                            tmp_path: Path) -> None:
+    from seqmotion.errors import CheckpointError
+    from seqmotion.pipeline import SequentialMotionPipeline
+
+    run = tmp_path / "run"
+    shutil.copytree(trained_generator, run)
+    train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"))
+
+    def load() -> SequentialMotionPipeline:
+        return SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))
+
+    assert load().refined_decoder
+    record = load_json(run / "train_decoder.json")
+    save_json(run / "train_decoder.json", {k: v for k, v in record.items() if k != "stop_reason"})  # as if killed
+    with pytest.raises(CheckpointError, match="has not finished"):
+        load()
+    save_json(run / "train_decoder.json", record)
+    refined = load_weights(run / "decoder.safetensors")
+    save_weights(run / "decoder.safetensors", refined)  # no metadata
+    with pytest.raises(CheckpointError, match="generator_sha256"):
+        load()
+    # Deleting a stale refinement does not let its resume state come back under the new generator's hash.
+    (run / "decoder.safetensors").unlink()
+    assert not load().refined_decoder
+    with pytest.raises(InputError, match="--no-resume"):
+        train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"))
+
+
 def test_decoder_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Path, trained_generator: Path,
                                                                  tmp_path: Path) -> None:
     config = dataclasses.replace(train_preset("decoder", "tiny"), max_steps=7, checkpoint_every=100)
@@ -815,10 +858,19 @@ def test_decoder_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Pat
     shutil.copytree(trained_generator, killed)
     train_decoder(small_data, whole, TINY, config)
     train_decoder(small_data, killed, TINY, dataclasses.replace(config, max_steps=3))
-    torch.manual_seed(99)
+    cut = load_weights(killed / "decoder.safetensors")
     assert train_decoder(small_data, killed, TINY, config).steps == 7
     a, b = load_weights(whole / "decoder.safetensors"), load_weights(killed / "decoder.safetensors")
     assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not torch.equal(cut["out.weight"], b["out.weight"])
+    # It went on from step 3 (a restart would have logged steps 2 and 4 a second time).
+    steps = [int(row["step"]) for row in read_csv_rows(killed / "logs" / "decoder_train.csv")]
+    assert steps == [int(row["step"]) for row in read_csv_rows(whole / "logs" / "decoder_train.csv")]
+    # The encoder, frozen, is the generator's throughout.
+    state = torch.load(killed / "state" / "decoder_latest.pt", weights_only=True)
+    generator = load_weights(killed / "generator.safetensors")
+    encoder = {k.removeprefix("encoder."): v for k, v in state["model"].items() if k.startswith("encoder.")}
+    assert encoder and all(torch.equal(v, generator[f"autoencoder.encoder.{k}"]) for k, v in encoder.items())
 
 
 def test_decoder_stage_needs_a_trained_generator(small_data: Path, trained_autoencoder: Path, tmp_path: Path,

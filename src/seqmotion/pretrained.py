@@ -25,7 +25,7 @@ import torch
 
 from seqmotion.errors import CheckpointError, InputError
 from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import file_sha256, load_metadata, load_weights, save_weights
+from seqmotion.training.checkpoint import file_sha256, load_json, load_metadata, load_weights, save_weights
 
 MODEL_CONFIG_FILE = "model_config.json"
 NORMALIZER_FILE = "normalizer.safetensors"
@@ -33,6 +33,7 @@ AUTOENCODER_FILE = "autoencoder.safetensors"
 GENERATOR_FILE = "generator.safetensors"
 LENGTH_FILE = "length.safetensors"
 DECODER_FILE = "decoder.safetensors"
+DECODER_RECORD_FILE = "train_decoder.json"  # the stage's record; it names a stop_reason once the stage ends
 # Metadata key of DECODER_FILE: the SHA-256 of the GENERATOR_FILE whose decoder it refines.
 REFINED_FROM_KEY = "generator_sha256"
 DEFAULT_NAME = "default"
@@ -92,6 +93,15 @@ def load_refined_decoder(folder: str | os.PathLike[str]) -> dict[str, torch.Tens
     if refined_from != file_sha256(generator):
         raise CheckpointError(
             f"{path} was refined from another {GENERATOR_FILE} than the one in {folder} (the generator was "
-            f"retrained since); run `seqmotion train decoder` on this folder again, or delete {DECODER_FILE}"
+            f"retrained since); run `seqmotion train decoder --no-resume --out {folder} ...` again, "
+            f"or delete {DECODER_FILE}"
+        )
+    # The stage writes its weights at every checkpoint; a killed run's are not the refinement.
+    record = folder / DECODER_RECORD_FILE
+    finished = record.is_file() and "stop_reason" in load_json(record)
+    if not finished:
+        raise CheckpointError(
+            f"the decoder refinement in {folder} has not finished ({DECODER_RECORD_FILE} names no stop_reason); "
+            f"resume it with `seqmotion train decoder --out {folder} ...`, or delete {DECODER_FILE}"
         )
     return load_weights(path)

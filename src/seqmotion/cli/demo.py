@@ -12,7 +12,6 @@ import argparse
 from pathlib import Path
 
 from seqmotion.cli import generate
-from seqmotion.pipeline import DEFAULT_TEMPERATURE
 from seqmotion.pretrained import DEFAULT_NAME
 
 # The paper's motivating situation: the third and fourth texts only make sense after the
@@ -27,11 +26,11 @@ DEMO_SCRIPT: tuple[str, ...] = (
 
 
 def run(args: argparse.Namespace) -> int:
-    generate_args = argparse.Namespace(
-        texts=list(DEMO_SCRIPT), file=None, out=args.out, name="demo", model=args.model, seed=args.seed,
-        num_samples=1, slerp=False, temperature=DEFAULT_TEMPERATURE, no_resolve_references=False,
-        segment_decoding=False, quantize=None, device=args.device, no_video=False, units="m",
-    )
+    # Parsed by generate's own parser, so every option generate gains gets its default here too.
+    parser = argparse.ArgumentParser(prog="seqmotion demo")
+    generate.add_arguments(parser)
+    generate_args = parser.parse_args([*DEMO_SCRIPT, "--out", str(args.out), "--name", "demo",
+                                       "--model", str(args.model), "--seed", str(args.seed), "--device", args.device])
     return generate.run(generate_args)
 
 

@@ -16,7 +16,14 @@ import json
 import logging
 from pathlib import Path
 
-from seqmotion.cli.options import add_seed, add_temperature, add_word_features, parse_named_models, positive_int
+from seqmotion.cli.options import (
+    add_refined_decoder,
+    add_seed,
+    add_temperature,
+    add_word_features,
+    parse_named_models,
+    positive_int,
+)
 from seqmotion.errors import CheckpointError, InputError
 
 log = logging.getLogger(__name__)
@@ -46,6 +53,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="generations per text for MultiModality (default 30, the official value)")
     parser.add_argument("--slerp", action="store_true", help="apply the official Slerp at the boundaries")
     add_temperature(parser, 1.0)  # the paper's sampling
+    add_refined_decoder(parser)
     parser.add_argument("--joint-decoding", action="store_true",
                         help="decode the codes across the boundary as one sequence (seqmotion's default for "
                         "generation; the paper's protocol decodes every segment on its own)")
@@ -116,14 +124,16 @@ def run(args: argparse.Namespace) -> int:
                         protocol_config)
     rows = {"Real motions": protocol.evaluate_real()}
     for name, folder in folders:
-        pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu")
+        pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu",
+                                                        refined_decoder=not args.no_refined_decoder)
         source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
                                  temperature=temperature)
         log.info("evaluating %s (%s) on %d test pairs, %d replications", name, folder, len(pairs),
                  protocol_config.replications)
-        # Another temperature than the paper's is part of what was measured: say so in the row's name.
-        rows[name if temperature == 1.0 else f"{name} (temperature {temperature:g})"] = protocol.evaluate(
-            source.generate)
+        # What differs from the paper's model is part of what was measured: say so in the row's name.
+        notes = [f"temperature {temperature:g}"] if temperature != 1.0 else []
+        notes += ["refined decoder"] if pipe.refined_decoder else []
+        rows[f"{name} ({', '.join(notes)})" if notes else name] = protocol.evaluate(source.generate)
     table = format_table(rows)
     print(table)
     if args.out is not None:

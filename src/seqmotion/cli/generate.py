@@ -22,7 +22,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from seqmotion.cli.options import add_output, add_resolve_references, add_seed, add_temperature
+from seqmotion.cli.options import add_output, add_refined_decoder, add_resolve_references, add_seed, add_temperature
 from seqmotion.errors import InputError
 from seqmotion.model import ModelConfig, check_temperature
 from seqmotion.pipeline import (
@@ -51,6 +51,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    add_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Every option of ``generate`` (also what ``seqmotion demo`` parses its fixed script with)."""
     parser.add_argument("texts", nargs="*", metavar="TEXT[#SECONDS]", help="texts in order, e.g. 'walk forward#4'")
     parser.add_argument("-f", "--file", type=Path, help="script file: one TEXT[#SECONDS] per line")
     add_output(parser, help_text="output folder (created if missing)")
@@ -63,6 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--slerp", action="store_true", help="Slerp post-processing at segment boundaries")
     add_temperature(parser, DEFAULT_TEMPERATURE)
     add_resolve_references(parser)
+    add_refined_decoder(parser)
     parser.add_argument("--segment-decoding", action="store_true",
                         help="decode every segment on its own as the official code does (default: the snippet "
                         "codes are decoded as one sequence across boundaries)")
@@ -72,7 +79,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda (default auto)")
     parser.add_argument("--no-video", action="store_true", help="do not render the MP4")
     parser.add_argument("--units", choices=("m", "cm"), default="m", help="BVH length unit (default metres)")
-    parser.set_defaults(func=run)
 
 
 def read_items(texts: list[str], script: Path | None) -> tuple[ScriptItem, ...]:
@@ -123,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
     config = ModelConfig.load(resolve_model_dir(args.model) / MODEL_CONFIG_FILE)
     plan_segments(items, config.max_snippets)
 
-    pipe = SequentialMotionPipeline.from_pretrained(args.model, device=args.device, quantize=args.quantize)
+    pipe = SequentialMotionPipeline.from_pretrained(args.model, device=args.device, quantize=args.quantize,
+                                                    refined_decoder=not args.no_refined_decoder)
     motions = pipe.generate([item.text for item in items], [item.seconds for item in items], seed=seed,
                             num_samples=args.num_samples, slerp=args.slerp,
                             joint_decoding=not args.segment_decoding, temperature=temperature,

@@ -40,6 +40,13 @@ def add_resolve_references(parser: argparse.ArgumentParser) -> None:
                         "as it is, instead of the previous text with its sides swapped")
 
 
+def add_refined_decoder(parser: argparse.ArgumentParser) -> None:
+    """``--no-refined-decoder``: decode with the generator stage's decoder, the paper's model."""
+    parser.add_argument("--no-refined-decoder", action="store_true",
+                        help="ignore the model folder's refined decoder (seqmotion train decoder; the shipped model "
+                        "has one) and decode with the generator stage's own, as the paper's model does")
+
+
 def add_output(parser: argparse.ArgumentParser, required: bool = True, help_text: str = "output path") -> None:
     parser.add_argument("-o", "--out", type=Path, required=required, help=help_text)
 

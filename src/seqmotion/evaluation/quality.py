@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seqmotion.cli.options import add_resolve_references, add_temperature
+from seqmotion.cli.options import add_refined_decoder, add_resolve_references, add_temperature
 from seqmotion.data import SequentialSample, load_sequential
 from seqmotion.errors import InputError, SeqmotionError
 from seqmotion.evaluation.context import ContextResult, check_sequence
@@ -104,6 +104,7 @@ def evaluate_quality(pipeline: SequentialMotionPipeline, samples: Sequence[Seque
         "sequences": len(samples),
         "temperature": temperature,
         "resolve_references": resolve_references,
+        "refined_decoder": pipeline.refined_decoder,
         "transitions": len(generated_fluency),
         "transition_fluency": {"real": real_tf, "generated": generated_tf, "ratio": generated_tf / real_tf},
         "context": {"real": real_context.as_dict(), "generated": generated_context.as_dict()},
@@ -125,13 +126,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--slerp", action="store_true", help="the official Slerp at every boundary")
     add_temperature(parser, DEFAULT_TEMPERATURE)  # what users of the pipeline get
     add_resolve_references(parser)
+    add_refined_decoder(parser)
     parser.add_argument("--spread-sequences", type=int, default=50, metavar="N",
                         help="sequences whose two samples measure the sample spread (default 50; 0 skips it)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         temperature = check_temperature(args.temperature)  # spread_sequences: evaluate_quality checks it
-        pipeline = SequentialMotionPipeline.from_pretrained(args.model, device="cpu")
+        pipeline = SequentialMotionPipeline.from_pretrained(args.model, device="cpu",
+                                                            refined_decoder=not args.no_refined_decoder)
         samples = load_sequential(args.data, args.split)
         if args.max_sequences is not None:
             samples = samples[: args.max_sequences]

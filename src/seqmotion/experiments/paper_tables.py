@@ -48,7 +48,7 @@ from seqmotion.evaluation.protocol import (
 )
 from seqmotion.fileio import write_text
 from seqmotion.model.config import ModelConfig
-from seqmotion.training.checkpoint import load_json, save_json
+from seqmotion.training.checkpoint import file_sha256, load_json, save_json
 from seqmotion.training.config import (
     AutoencoderTrainConfig,
     EvaluatorTrainConfig,
@@ -334,7 +334,7 @@ class PaperTables:
         from seqmotion.training.datasets import training_normalizer
 
         results_dir = self.work / "results"
-        missing = [k for k in row_keys if not (results_dir / f"{k}.json").is_file()]
+        missing = [k for k in row_keys if not _row_current(results_dir / f"{k}.json", self._row_decoder(k))]
         if missing:
             words = build_word_features(self.word_features_kind, self.glove_dir)
             evaluator, normalizer, _ = load_evaluator(self.evaluator_dir, words.identifier)
@@ -361,10 +361,20 @@ class PaperTables:
                     result = protocol.evaluate(source.generate)
                 seconds = time.perf_counter() - started
                 save_json(results_dir / f"{key}.json", {"row": key, "title": row.title, "budget": self.budget.name,
-                                                         "model": row.model_dir, "seconds": round(seconds, 1),
+                                                         "model": row.model_dir, "decoder": self._row_decoder(key),
+                                                         "seconds": round(seconds, 1),
                                                          "metrics": estimates_to_json(result)})
                 log.info("evaluated %s in %.0f s", key, seconds)
         return {k: _load_row(results_dir / f"{k}.json") for k in row_keys}
+
+    def _row_decoder(self, key: str) -> str | None:
+        """SHA-256 of the refined decoder a row's model decodes with (None: the generator stage's own)."""
+        row = self.rows[key]
+        if row.variant is None and row.model_dir is None:
+            return None
+        run = Path(row.model_dir) if row.model_dir else self.run_dir(row.variant)
+        decoder = run / pretrained.DECODER_FILE
+        return file_sha256(decoder) if decoder.is_file() else None
 
     def run(self, out: Path) -> str:
         """Train what is missing, evaluate every row and write the Markdown report to ``out``."""
@@ -426,6 +436,12 @@ class PaperTables:
         return (f"Compute recorded in the work folder: training {training / 60:.0f} min, evaluation "
                 f"{evaluation / 60:.0f} min (this invocation: {seconds / 60:.0f} min; finished stages and rows "
                 "are reused).")
+
+
+def _row_current(path: Path, decoder: str | None) -> bool:
+    """A saved row is reused only if its model still decodes with the same decoder (rows saved
+    before decoders could be refined carry no ``decoder`` and were the generator stage's own)."""
+    return path.is_file() and json.loads(path.read_text()).get("decoder") == decoder
 
 
 def _load_row(path: Path) -> dict[str, Estimate]:

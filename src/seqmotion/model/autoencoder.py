@@ -166,6 +166,8 @@ def autoencoder_loss(
 
 @dataclasses.dataclass(frozen=True)
 class DecoderRefinementLosses:
+    """The terms of :func:`decoder_refinement_loss` (scalars); ``total`` is what is minimised."""
+
     total: torch.Tensor
     reconstruction: torch.Tensor
     velocity: torch.Tensor

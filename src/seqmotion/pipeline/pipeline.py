@@ -321,12 +321,14 @@ class SequentialMotionPipeline:
     """
 
     def __init__(self, model: SequentialMotionGenerator, normalizer: Normalizer,
-                 length_estimator: LengthEstimator | None = None) -> None:
+                 length_estimator: LengthEstimator | None = None, refined_decoder: bool = False) -> None:
         if model.text_features is None:
             raise InputError("the generator has no text features attached (attach_text_features)")
         self.model = model.eval()
         self.normalizer = normalizer
         self.length_estimator = None if length_estimator is None else length_estimator.eval()
+        # Whether the decoder is a refinement (seqmotion train decoder), not the generator stage's own.
+        self.refined_decoder = bool(refined_decoder)
         self.config: ModelConfig = model.config
         self.device = model.autoencoder.encoder.conv1.weight.device
         self.fps = skeleton.FPS
@@ -381,7 +383,7 @@ class SequentialMotionPipeline:
             cast_rollout_bf16(generator)
         log.info("loaded %s (%s preset sizes, mode %s) on %s%s in %.1f s", folder, _preset_name(config), config.mode,
                  target, f" with {quantize} weights" if quantize else "", time.perf_counter() - started)
-        return cls(generator, normalizer, estimator)
+        return cls(generator, normalizer, estimator, refined_decoder=refined is not None)
 
     # Generation ----------------------------------------------------------------------------
 

@@ -224,7 +224,7 @@ class MotionWindowDataset(Dataset):
 
     def __init__(self, store: MotionStore, window: int) -> None:
         if window < 4 or window % 4:
-            raise InputError(f"the autoencoder window must be a positive multiple of 4 frames, got {window}")
+            raise InputError(f"the training window must be a positive multiple of 4 frames, got {window}")
         self.store = store
         self.window = window
         counts = np.maximum(store.lengths - window + 1, 0)

@@ -11,8 +11,9 @@ This stage retrains only the decoder, on real motion:
 
 * the encoder stays frozen, so every snippet code keeps its meaning and the generator, which
   produces those codes, is used unchanged;
-* the windows are cut from whole sequences (all segments of a sequence joined), so most of
-  them cross a text boundary, as generated motions do;
+* the windows are cut from whole sequences (all segments of a sequence joined), so many of
+  them cross a text boundary, as generated motions do (45% of the built-in corpus's 48-frame
+  windows; the stage records the share);
 * the loss is :func:`~seqmotion.model.decoder_refinement_loss`: L1 reconstruction plus
   ``lambda_velocity`` times the L1 between frame-to-frame changes.
 
@@ -46,9 +47,9 @@ from seqmotion.representation import Normalizer
 from seqmotion.training.checkpoint import file_sha256, load_metadata, load_weights, save_weights
 from seqmotion.training.config import DecoderTrainConfig
 from seqmotion.training.datasets import (
-    DataFormat,
     MotionStore,
     MotionWindowDataset,
+    SplitData,
     check_split,
     collate_windows,
     detect_data_format,
@@ -89,19 +90,25 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     if resume:
         _check_resumable(run, refined_from)
     normalizer = load_normalizer(run)
-    train_set = sequence_windows(data_root, "train", data_format, normalizer, train_config.window)
-    val_set = sequence_windows(data_root, "val", data_format, normalizer, train_config.window)
+    train_data, val_data = (load_split(data_root, split, data_format) for split in ("train", "val"))
+    train_set = sequence_windows(train_data, normalizer, train_config.window)
+    val_set = sequence_windows(val_data, normalizer, train_config.window)
     if len(train_set) == 0:
         raise DataFormatError(
             f"no training sequence of {data_root} is as long as the {train_config.window}-frame window")
+    crossing = boundary_window_share(train_data, train_config.window)
+    if crossing == 0:
+        log.warning("no training window of %s crosses a text boundary (single-segment clips?): the decoder is "
+                    "refined on motion it never sees a transition in", data_root)
     data_info = {"root": str(Path(data_root).resolve()), "format": data_format, "train_windows": len(train_set),
-                 "val_windows": len(val_set), "refined_from_generator_sha256": refined_from}
+                 "val_windows": len(val_set), "train_windows_crossing_a_boundary": round(crossing, 4),
+                 "refined_from_generator_sha256": refined_from}
 
+    device = runtime.device
     torch.manual_seed(train_config.seed)
-    model = generator_autoencoder(generator_file, model_config).to(runtime.device)
+    model = generator_autoencoder(generator_file, model_config).to(device)
     model.encoder.requires_grad_(False)
     optimizer = torch.optim.Adam(model.decoder.parameters(), lr=train_config.lr)
-    device = runtime.device
 
     def train_step(network: nn.Module, batch: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
         # The encoder's input dropout stays on in training, as in the autoencoder stage: the
@@ -135,19 +142,38 @@ def generator_autoencoder(generator_file: Path, model_config: ModelConfig) -> Mo
     return model
 
 
-def sequence_windows(root: str | os.PathLike[str], split: str, data_format: DataFormat, normalizer: Normalizer,
-                     window: int) -> MotionWindowDataset:
+def sequence_windows(data: SplitData, normalizer: Normalizer, window: int) -> MotionWindowDataset:
     """Every ``window``-frame window of every whole sequence (its segments joined), normalised."""
-    data = load_split(root, split, data_format)
     sequences = [np.concatenate([data.motions[i] for i in members]) for members in data.sequences]
     return MotionWindowDataset(MotionStore.build(sequences, normalizer), window)
 
 
+def boundary_window_share(data: SplitData, window: int) -> float:
+    """The share of :func:`sequence_windows`' windows that hold both frames of some text boundary."""
+    crossing = total = 0
+    for members in data.sequences:
+        lengths = [len(data.motions[i]) for i in members]
+        starts = max(sum(lengths) - window + 1, 0)
+        holds = np.zeros(starts, dtype=bool)
+        for boundary in np.cumsum(lengths)[:-1]:  # frames boundary-1 and boundary
+            holds[max(boundary - window + 1, 0): max(min(boundary, starts), 0)] = True
+        crossing += int(holds.sum())
+        total += starts
+    return crossing / total if total else 0.0
+
+
 def _check_resumable(run: Path, refined_from: str) -> None:
-    """Refuse to resume a refinement of a generator that has been retrained since."""
+    """Refuse to resume a refinement unless it provably refines the folder's current generator.
+
+    The resume state carries the decoder weights but not the generator they came from; the
+    weights file beside it does (every checkpoint writes both). Without that file, e.g. after a
+    user deleted a stale one, nothing tells, and resuming could stamp an old refinement with the
+    new generator's hash.
+    """
     state, weights = run / STATE_DIR / "decoder_latest.pt", run / DECODER_FILE
-    if not (state.is_file() and weights.is_file()):
+    if not state.is_file():
         return
-    if load_metadata(weights).get(REFINED_FROM_KEY) != refined_from:
-        raise InputError(f"{run}'s unfinished decoder refinement started from another {GENERATOR_FILE} (the "
-                         "generator was retrained since); run again with --no-resume")
+    if not weights.is_file() or load_metadata(weights).get(REFINED_FROM_KEY) != refined_from:
+        raise InputError(f"{run} holds a decoder refinement's resume state that may come from another "
+                         f"{GENERATOR_FILE} (the generator was retrained, or {DECODER_FILE} was removed); "
+                         "run again with --no-resume")

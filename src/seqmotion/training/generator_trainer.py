@@ -239,9 +239,9 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
             f"--out {run} ...)"
         )
     if (run / DECODER_FILE).is_file() and runtime.is_main:
-        log.warning("%s holds a decoder refined from an earlier generator; once this stage writes a new generator, "
-                    "run `seqmotion train decoder --out %s ...` again (the pipeline refuses the stale pair)",
-                    run, run)
+        log.warning("%s holds a decoder refined from an earlier generator; once this stage writes a new "
+                    "generator, run `seqmotion train decoder --no-resume --out %s ...` again (the pipeline "
+                    "refuses the stale pair)", run, run)
     normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
     train_set, val_set, collate, text_pairs = _generator_data(data_root, data_format, normalizer, model_config,
                                                                train_config.other_side_repeats)
