@@ -1,4 +1,4 @@
-"""Training: datasets, curriculum, the shared loop (resume, DDP), the three stages and the CLI."""
+"""Training: datasets, curriculum, the shared loop (resume, DDP), every stage and the CLI."""
 
 from __future__ import annotations
 
@@ -596,6 +596,7 @@ from seqmotion.model import ModelConfig
 from seqmotion.training.checkpoint import save_weights
 from seqmotion.training.config import train_preset
 from seqmotion.training.distributed import setup_runtime, teardown_runtime
+from seqmotion.training.decoder_trainer import train_decoder
 from seqmotion.training.generator_trainer import train_generator
 
 runtime = setup_runtime("cpu")
@@ -604,6 +605,8 @@ train = dataclasses.replace(train_preset("generator", "tiny"), epochs=3)
 result = train_generator({data!r}, {run!r}, config, train, runtime=runtime, text_features=fake_cache(config))
 save_weights(Path({out!r}) / f"rank{{runtime.rank}}.safetensors", result.model.state_dict())
 print("world", runtime.world_size, "rank", runtime.rank, "steps", result.steps)
+refined = train_decoder({data!r}, {run!r}, config, train_preset("decoder", "tiny"), runtime=runtime)
+save_weights(Path({out!r}) / f"decoder_rank{{runtime.rank}}.safetensors", refined.model.decoder.state_dict())
 teardown_runtime(runtime)
 """
 
@@ -630,6 +633,11 @@ def test_torchrun_ddp_on_two_cpu_processes_keeps_ranks_identical(small_data: Pat
     assert all(torch.equal(written[k], rank0[k]) for k in rank0)
     assert not torch.equal(written["vae.generator.init_proj.weight"],
                            SequentialMotionGenerator(TINY).state_dict()["vae.generator.init_proj.weight"])
+    # The decoder stage runs data-parallel too: both ranks end with the decoder rank 0 wrote.
+    decoders = [load_weights(out / f"decoder_rank{rank}.safetensors") for rank in (0, 1)]
+    written = load_weights(run / "decoder.safetensors")
+    assert all(torch.equal(decoders[0][k], decoders[1][k]) and torch.equal(decoders[0][k], written[k]) for k in written)
+    assert not torch.equal(written["out.weight"], rank0["autoencoder.decoder.out.weight"])
 
 
 # Command line ------------------------------------------------------------------------------

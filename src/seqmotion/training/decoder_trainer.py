@@ -60,6 +60,7 @@ from seqmotion.training.loop import (
     STATE_DIR,
     EpochStage,
     StageResult,
+    barrier,
     prepare_model_folder,
     run_epoch_stage,
     single_process_runtime,
@@ -86,6 +87,7 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     for split in ("train", "val"):
         check_split(data_root, split)
     prepare_model_folder(run, model_config, runtime)
+    barrier(runtime)  # under torchrun, every rank reads the generator the main rank has finished writing
     refined_from = file_sha256(generator_file)
     if resume:
         _check_resumable(run, refined_from)
