@@ -851,6 +851,12 @@ def test_an_unfinished_or_unlabelled_refinement_is_refused(small_data: Path, tra
     save_weights(run / "decoder.safetensors", refined)  # no metadata
     with pytest.raises(CheckpointError, match="generator_sha256"):
         load()
+    label = {"generator_sha256": file_sha256(run / "generator.safetensors")}
+    save_weights(run / "decoder.safetensors", {**refined, "out.weight": refined["out.weight"][:, :3]}, label)
+    with pytest.raises(CheckpointError, match=r"out\.weight has shape"):
+        load()
+    save_weights(run / "decoder.safetensors", refined, label)
+    assert load().refined_decoder
     # Deleting a stale refinement does not let its resume state come back under the new generator's hash.
     (run / "decoder.safetensors").unlink()
     assert not load().refined_decoder
