@@ -309,3 +309,28 @@ def test_paper_tables_end_to_end_and_resume(corpus: Path, tmp_path: Path) -> Non
     assert before == {p: p.stat().st_mtime_ns for p in before}
     with pytest.raises(InputError, match="distinct"):
         PaperTables(corpus, work, BUDGETS["tiny"], also=[("A", str(work / "runs" / "ours"))] * 2)
+
+
+def test_evaluate_and_quality_say_when_a_refined_decoder_decodes(corpus: Path, evaluator_dir: Path, tiny_model: Path,
+                                                                 tmp_path: Path) -> None:
+    from seqmotion.evaluation.quality import main as quality_main
+
+    run = tmp_path / "refined"
+    shutil.copytree(tiny_model, run)
+    assert main(["train", "decoder", "--data", str(corpus), "--preset", "tiny", "--out", str(run)]) == 0
+    js = tmp_path / "rows.json"
+    base = ["evaluate", "--data", str(corpus), "--split", "train", "--evaluator", str(evaluator_dir),
+            "--replications", "1", "--mm-repeats", "2", "--json", str(js)]
+    assert main([*base, "--checkpoint", str(run), "--baseline", f"Before={tiny_model}"]) == 0
+    rows = json.loads(js.read_text())
+    assert set(rows) == {"Real motions", "Ours (refined decoder)", "Before"}
+    assert rows["Ours (refined decoder)"]["fid"] != rows["Before"]["fid"]
+    # --no-refined-decoder evaluates the generator stage's decoder: the row of the folder before refinement.
+    assert main([*base, "--checkpoint", str(run), "--no-refined-decoder"]) == 0
+    assert json.loads(js.read_text())["Ours"] == rows["Before"]
+
+    report = tmp_path / "quality.json"
+    for flags, refined in (([], True), (["--no-refined-decoder"], False)):
+        assert quality_main(["--model", str(run), "--data", str(corpus), "--max-sequences", "2",
+                             "--spread-sequences", "0", "--json", str(report), *flags]) == 0
+        assert json.loads(report.read_text())["refined_decoder"] is refined
