@@ -605,8 +605,10 @@ train = dataclasses.replace(train_preset("generator", "tiny"), epochs=3)
 result = train_generator({data!r}, {run!r}, config, train, runtime=runtime, text_features=fake_cache(config))
 save_weights(Path({out!r}) / f"rank{{runtime.rank}}.safetensors", result.model.state_dict())
 print("world", runtime.world_size, "rank", runtime.rank, "steps", result.steps)
-refined = train_decoder({data!r}, {run!r}, config, train_preset("decoder", "tiny"), runtime=runtime)
-save_weights(Path({out!r}) / f"decoder_rank{{runtime.rank}}.safetensors", refined.model.decoder.state_dict())
+refined = train_decoder({data!r}, {run!r}, config, train_preset("decoder", "tiny"), runtime=runtime,
+                        text_features=fake_cache(config))
+decoder = refined.model.generator.autoencoder.decoder
+save_weights(Path({out!r}) / f"decoder_rank{{runtime.rank}}.safetensors", decoder.state_dict())
 teardown_runtime(runtime)
 """
 
@@ -783,7 +785,7 @@ def test_decoder_stage_refines_only_the_decoder_and_the_pipeline_loads_it(small_
     run = tmp_path / "run"
     shutil.copytree(trained_generator, run)
     generator = load_weights(run / "generator.safetensors")
-    result = train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"))
+    result = train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"), text_features=fake_cache(TINY))
     assert result.steps == 6 and result.stop_reason == "max_steps"
     assert load_weights(run / "generator.safetensors").keys() == generator.keys()  # untouched
     refined = load_weights(run / "decoder.safetensors")
@@ -793,6 +795,9 @@ def test_decoder_stage_refines_only_the_decoder_and_the_pipeline_loads_it(small_
     assert load_metadata(run / "decoder.safetensors")["generator_sha256"] == file_sha256(run / "generator.safetensors")
     record = load_json(run / "train_decoder.json")
     assert record["train_config"]["stage"] == "decoder" and record["data"]["train_windows"] > 0
+    # The tiny preset, like small, also decodes the generator's own codes of training pairs.
+    assert record["data"]["train_pairs"] > 0 and "val_generated_total" in record["final_metrics"]
+    assert record["final_metrics"]["val_loss"] > record["final_metrics"]["val_real_reconstruction"]
 
     pipe = SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))
     decoder = pipe.model.autoencoder.decoder.state_dict()
@@ -815,7 +820,7 @@ def test_a_refined_decoder_is_never_paired_with_a_retrained_generator(small_data
     run = tmp_path / "run"
     shutil.copytree(trained_generator, run)
     config = dataclasses.replace(train_preset("decoder", "tiny"), max_steps=3)
-    train_decoder(small_data, run, TINY, config)
+    train_decoder(small_data, run, TINY, config, text_features=fake_cache(TINY))
     # "Retrain" the generator: its file changes while the refinement's resume state is still there.
     weights = load_weights(run / "generator.safetensors")
     weights["autoencoder.decoder.out.bias"] = weights["autoencoder.decoder.out.bias"] + 1.0
@@ -824,8 +829,8 @@ def test_a_refined_decoder_is_never_paired_with_a_retrained_generator(small_data
         SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))
     SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY), refined_decoder=False)
     with pytest.raises(InputError, match="--no-resume"):
-        train_decoder(small_data, run, TINY, config)
-    train_decoder(small_data, run, TINY, config, resume=False)
+        train_decoder(small_data, run, TINY, config, text_features=fake_cache(TINY))
+    train_decoder(small_data, run, TINY, config, resume=False, text_features=fake_cache(TINY))
     SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))  # pairs again
 
 
@@ -836,7 +841,7 @@ def test_an_unfinished_or_unlabelled_refinement_is_refused(small_data: Path, tra
 
     run = tmp_path / "run"
     shutil.copytree(trained_generator, run)
-    train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"))
+    train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"), text_features=fake_cache(TINY))
 
     def load() -> SequentialMotionPipeline:
         return SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=fake_cache(TINY))
@@ -861,7 +866,7 @@ def test_an_unfinished_or_unlabelled_refinement_is_refused(small_data: Path, tra
     (run / "decoder.safetensors").unlink()
     assert not load().refined_decoder
     with pytest.raises(InputError, match="--no-resume"):
-        train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"))
+        train_decoder(small_data, run, TINY, train_preset("decoder", "tiny"), text_features=fake_cache(TINY))
 
 
 def test_decoder_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Path, trained_generator: Path,
@@ -870,10 +875,10 @@ def test_decoder_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Pat
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     shutil.copytree(trained_generator, whole)
     shutil.copytree(trained_generator, killed)
-    train_decoder(small_data, whole, TINY, config)
-    train_decoder(small_data, killed, TINY, dataclasses.replace(config, max_steps=3))
+    train_decoder(small_data, whole, TINY, config, text_features=fake_cache(TINY))
+    train_decoder(small_data, killed, TINY, dataclasses.replace(config, max_steps=3), text_features=fake_cache(TINY))
     cut = load_weights(killed / "decoder.safetensors")
-    assert train_decoder(small_data, killed, TINY, config).steps == 7
+    assert train_decoder(small_data, killed, TINY, config, text_features=fake_cache(TINY)).steps == 7
     a, b = load_weights(whole / "decoder.safetensors"), load_weights(killed / "decoder.safetensors")
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert not torch.equal(cut["out.weight"], b["out.weight"])
@@ -883,7 +888,8 @@ def test_decoder_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Pat
     # The encoder, frozen, is the generator's throughout.
     state = torch.load(killed / "state" / "decoder_latest.pt", weights_only=True)
     generator = load_weights(killed / "generator.safetensors")
-    encoder = {k.removeprefix("encoder."): v for k, v in state["model"].items() if k.startswith("encoder.")}
+    prefix = "generator.autoencoder.encoder."
+    encoder = {k.removeprefix(prefix): v for k, v in state["model"].items() if k.startswith(prefix)}
     assert encoder and all(torch.equal(v, generator[f"autoencoder.encoder.{k}"]) for k, v in encoder.items())
 
 
@@ -909,3 +915,9 @@ def test_cli_refines_the_decoder_and_records_the_command(small_data: Path, train
     assert code == 0 and "decoder: 6 steps" in out
     record = load_json(run / "train_decoder.json")
     assert record["train_config"]["lambda_velocity"] == 0.5 and "--lambda-velocity 0.5" in record["command"]
+    # --generated-weight 0: real motion's codes only (no pairs, no text features needed).
+    code, out, _ = run_cli(["train", "decoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
+                            "--generated-weight", "0", "--no-resume", "--device", "cpu"], capsys)
+    record = load_json(run / "train_decoder.json")
+    assert code == 0 and record["train_config"]["generated_weight"] == 0.0
+    assert "train_pairs" not in record["data"] and "val_generated_total" not in record["final_metrics"]

@@ -52,7 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "'generator' (reads the folder's autoencoder), then optionally 'decoder' (refines the generator's motion "
         "decoder on real motion for smoother transitions; not in the paper), and 'length' (independent). --data "
         "is a sequential dataset (the built-in corpus, or the paper's layout) or a HumanML3D folder. The 'small' "
-        "preset trains all four stages on the built-in corpus in about 95 minutes on two CPU cores. 'evaluator' "
+        "preset trains all four stages on the built-in corpus in about 100 minutes on two CPU cores. 'evaluator' "
         "trains the text-motion matching evaluator of `seqmotion evaluate` into its own folder.",
     )
     parser.add_argument("stage", choices=STAGES, help="which stage to train")
@@ -96,6 +96,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
     extension.add_argument("--lambda-velocity", type=_non_negative_float, default=None, metavar="X",
                            help="decoder: weight of the frame-to-frame velocity term (default 1.0)")
+    extension.add_argument("--generated-weight", type=_non_negative_float, default=None, metavar="X",
+                           help="decoder: weight of the term on the generator's own codes of training pairs "
+                                "(small preset 1.0; 0 refines on real motion's codes only)")
     extension.add_argument("--repeat-other-side", type=positive_int, default=None, metavar="N",
                            help="generator: list each training pair whose second text means the other side of "
                                 "the first (\"now with the other hand\", built-in corpus labels) N times")
@@ -155,7 +158,8 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
     for flag, stage, field, value in (
             ("--repeat-other-side", "generator", "other_side_repeats", args.repeat_other_side),
             ("--final-stage-sub-epochs", "generator", "final_stage_sub_epochs", args.final_stage_sub_epochs),
-            ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity)):
+            ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity),
+            ("--generated-weight", "decoder", "generated_weight", args.generated_weight)):
         if value is not None:
             if args.stage != stage:
                 raise InputError(f"{flag} only applies to the {stage} stage")
@@ -176,6 +180,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
     for flag, value in (("--max-steps", args.max_steps), ("--epochs", args.epochs), ("--threads", args.threads),
                         ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans),
                         ("--repeat-other-side", args.repeat_other_side), ("--lambda-velocity", args.lambda_velocity),
+                        ("--generated-weight", args.generated_weight),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs)):
         if value is not None:
             command += [flag, str(value)]

@@ -177,17 +177,27 @@ class DecoderRefinementLosses:
         return {f"decoder_{f.name}": float(getattr(self, f.name).detach()) for f in dataclasses.fields(self)}
 
 
-def decoder_refinement_loss(target: torch.Tensor, reconstruction: torch.Tensor,
-                            lambda_velocity: float) -> DecoderRefinementLosses:
+def decoder_refinement_loss(target: torch.Tensor, reconstruction: torch.Tensor, lambda_velocity: float,
+                            lengths: torch.Tensor | None = None) -> DecoderRefinementLosses:
     """L1(reconstruction, target) + λ_velocity · L1(Δreconstruction, Δtarget), Δ = frame-to-frame change.
 
-    Both are (B, T, 263) normalised windows without padding (T >= 2 for the velocity term).
+    Both are (B, T, D) normalised motion, T >= 2. With ``lengths`` (B,) only each sample's first
+    ``lengths`` frames count (and the changes between them); ``target`` may be longer than T.
     """
+    target = target[:, : reconstruction.shape[1]]
     if target.shape != reconstruction.shape or target.ndim != 3 or target.shape[1] < 2:
         raise InputError(f"target and reconstruction must be equal (B, T >= 2, D) windows, got "
                          f"{tuple(target.shape)} and {tuple(reconstruction.shape)}")
-    rec_loss = nn.functional.l1_loss(reconstruction, target)
-    velocity = nn.functional.l1_loss(reconstruction.diff(dim=1), target.diff(dim=1))
+    if lengths is None:
+        rec_loss = nn.functional.l1_loss(reconstruction, target)
+        velocity = nn.functional.l1_loss(reconstruction.diff(dim=1), target.diff(dim=1))
+    else:
+        frames = length_mask(lengths.to(target.device), target.shape[1]).unsqueeze(-1).to(target.dtype)
+        steps = frames[:, 1:] * frames[:, :-1]
+        width = target.shape[-1]
+        rec_loss = ((reconstruction - target).abs() * frames).sum() / (frames.sum() * width).clamp(min=1)
+        change = (reconstruction.diff(dim=1) - target.diff(dim=1)).abs()
+        velocity = (change * steps).sum() / (steps.sum() * width).clamp(min=1)
     total = rec_loss + lambda_velocity * velocity
     return DecoderRefinementLosses(total=total, reconstruction=rec_loss, velocity=velocity)
 

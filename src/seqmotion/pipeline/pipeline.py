@@ -76,7 +76,7 @@ MAX_SEED = 2**63 - 1
 
 # The pipeline samples the prior as trained, as the paper does. Lower temperatures smooth the
 # transitions but cost realism and variety (docs/generation.md: on the shipped model 0.8 takes
-# transition fluency from 1.32x to 1.23x real motion, and FID from 0.66 to 0.87).
+# transition fluency from 1.39x to 1.30x real motion, and FID from 0.53 to 0.72).
 DEFAULT_TEMPERATURE = 1.0
 
 # Tags that keep the noise and the length draws on separate random streams.

@@ -2,7 +2,7 @@
 
 One small frozen dataclass per stage, saved as JSON in ``train_<stage>.json`` beside the
 weights. The ``paper`` presets are the official recipes (SPECS §0, §2.3); ``small`` fits the
-stages of the shipped default into about 95 minutes on two CPU cores on the built-in corpus
+stages of the shipped default into about 100 minutes on two CPU cores on the built-in corpus
 (measured, see the preset's comment); ``tiny`` runs in seconds for tests. The ``decoder``
 stage is ours (:mod:`seqmotion.training.decoder_trainer`), so no preset of it is official.
 
@@ -160,8 +160,11 @@ class GeneratorTrainConfig(StageTrainConfig):
 class DecoderTrainConfig(StageTrainConfig):
     """Optional stage after the generator (ours, not the paper's): the decoder alone, encoder frozen.
 
-    Windows of ``window`` frames of whole real sequences, so that most cross a text boundary;
-    loss :func:`~seqmotion.model.decoder_refinement_loss` with weight ``lambda_velocity``.
+    Each step: ``batch_size`` windows of ``window`` frames of whole real sequences (many cross a
+    text boundary), and, when ``generated_weight`` > 0, ``pair_batch_size`` training pairs
+    decoded from the frozen generator's own teacher-side codes, their loss weighted by
+    ``generated_weight``. Both use :func:`~seqmotion.model.decoder_refinement_loss` with
+    ``lambda_velocity``.
     """
 
     lr: float = 1e-4
@@ -169,13 +172,19 @@ class DecoderTrainConfig(StageTrainConfig):
     epochs: int | None = None
     window: int = 48
     lambda_velocity: float = 1.0
+    generated_weight: float = 0.0
+    pair_batch_size: int = 32
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.window < 4 or self.window % 4:
             raise InputError(f"window must be a positive multiple of 4 frames, got {self.window}")
-        if not self.lambda_velocity >= 0:
-            raise InputError(f"lambda_velocity must be >= 0, got {self.lambda_velocity}")
+        for name in ("lambda_velocity", "generated_weight"):
+            if not getattr(self, name) >= 0:
+                raise InputError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not 1 <= self.pair_batch_size <= self.batch_size:
+            raise InputError(f"pair_batch_size must be in [1, batch_size={self.batch_size}], got "
+                             f"{self.pair_batch_size}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -216,6 +225,7 @@ _CLASS_OF_STAGE: dict[str, type[StageTrainConfig]] = {
 _STAGE_OF_CLASS = {cls: stage for stage, cls in _CLASS_OF_STAGE.items()}
 _ADDED_FIELD_DEFAULTS: dict[str, dict[str, Any]] = {
     "generator": {"final_stage_sub_epochs": None, "other_side_repeats": 1},
+    "decoder": {"generated_weight": 0.0, "pair_batch_size": 32},
 }
 
 
@@ -246,19 +256,20 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "autoencoder": {"lr": 1e-4, "batch_size": 128, "epochs": 270, "window": 24, "checkpoint_every": 2000},
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "checkpoint_every": 1000},
         # Not in the paper (the official code stops after the generator): twice "small"'s budget.
-        "decoder": {"lr": 1e-4, "batch_size": 128, "epochs": None, "max_steps": 6000, "window": 48,
-                    "val_max_batches": 20, "log_every": 100, "checkpoint_every": 1000},
+        "decoder": {"lr": 1e-4, "batch_size": 128, "epochs": None, "max_steps": 3000, "window": 48,
+                    "generated_weight": 1.0, "pair_batch_size": 32, "val_max_batches": 20, "log_every": 100,
+                    "checkpoint_every": 500},
         "length": {"lr": 1e-4, "batch_size": 64, "epochs": 300, "grad_clip": 0.5, "checkpoint_every": 2000},
         "evaluator": {"lr": 1e-4, "batch_size": 32, "epochs": 300, "checkpoint_every": 2000},
     },
-    # About 95 minutes for all four stages on 2 CPU cores and the built-in corpus, measured on
+    # About 100 minutes for all four stages on 2 CPU cores and the built-in corpus, measured on
     # its 17,000 segments (docs/training.md): autoencoder 15,000 steps at ~0.05-0.09 s (21 min;
     # 1,000 steps left the feet jittering, 5,000 still doubled the reconstruction error);
     # generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4 sub-epochs of at
     # most 130 steps at 0.5-1 s (67 min; a longer last stage, final_stage_sub_epochs=10, measured
-    # no better: docs/training.md); decoder 3,000 steps at ~0.05 s (3 min; 1,000 steps left the
-    # transition fluency at 1.38x real motion instead of 1.32x); length 20 epochs of ~210 steps at
-    # ~0.03 s (2 min).
+    # no better: docs/training.md); decoder 1,500 steps at ~0.44 s (11 min; the generated-code term
+    # is most of it, and wins back FID: 0.53 against 0.66 without it); length 20 epochs of ~210
+    # steps at ~0.03 s (2 min).
     # lr is raised over the paper's where the budget is steps, not epochs.
     "small": {
         "autoencoder": {"lr": 3e-4, "batch_size": 128, "epochs": None, "max_steps": 15000, "window": 24,
@@ -266,8 +277,9 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "curriculum_step": 4,
                       "max_sub_epochs": 4, "sub_epoch_steps": 130, "val_max_batches": 6, "log_every": 50,
                       "checkpoint_every": 200},
-        "decoder": {"lr": 1e-4, "batch_size": 64, "epochs": None, "max_steps": 3000, "window": 48,
-                    "val_max_batches": 20, "log_every": 100, "checkpoint_every": 500},
+        "decoder": {"lr": 1e-4, "batch_size": 64, "epochs": None, "max_steps": 1500, "window": 48,
+                    "generated_weight": 1.0, "pair_batch_size": 32, "val_max_batches": 10, "log_every": 100,
+                    "checkpoint_every": 250},
         "length": {"lr": 1e-3, "batch_size": 64, "epochs": 20, "grad_clip": 0.5, "val_max_batches": 20,
                    "log_every": 100, "checkpoint_every": 1000},
         "evaluator": {"lr": 3e-4, "batch_size": 32, "epochs": 8, "val_max_batches": 20, "log_every": 50,
@@ -280,8 +292,9 @@ _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "generator": {"lr": 1e-3, "batch_size": 4, "epochs": 6, "grad_clip": 0.5, "curriculum_step": 8,
                       "max_sub_epochs": 2, "sub_epoch_steps": 3, "val_max_batches": 2, "log_every": 2,
                       "checkpoint_every": 4, "progress": False},
-        "decoder": {"lr": 1e-3, "batch_size": 4, "epochs": None, "max_steps": 6, "window": 8, "log_every": 2,
-                    "checkpoint_every": 3, "progress": False},
+        "decoder": {"lr": 1e-3, "batch_size": 4, "epochs": None, "max_steps": 6, "window": 8,
+                    "generated_weight": 1.0, "pair_batch_size": 2, "log_every": 2, "checkpoint_every": 3,
+                    "progress": False},
         "length": {"lr": 1e-3, "batch_size": 8, "epochs": 2, "grad_clip": 0.5, "log_every": 2,
                    "checkpoint_every": 4, "progress": False},
         "evaluator": {"lr": 1e-3, "batch_size": 4, "epochs": 2, "log_every": 2, "checkpoint_every": 4,

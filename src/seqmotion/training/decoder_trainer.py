@@ -1,6 +1,6 @@
 """Optional stage after the generator (ours, not the paper's): refine the motion decoder alone.
 
-The generator stage fine-tunes the decoder on its own generated codes with a per-frame L1
+The generator stage fine-tunes the decoder on its own generated codes with a per-frame (smooth) L1
 loss. Nothing in that loss asks consecutive frames to agree, and a decoded pose that should
 hold still flickers slightly from frame to frame. At a text boundary the corpus's real motions
 come to rest, so that flicker decides the paper's transition fluency: the shipped generator's
@@ -15,7 +15,11 @@ This stage retrains only the decoder, on real motion:
   them cross a text boundary, as generated motions do (45% of the built-in corpus's 48-frame
   windows; the stage records the share);
 * the loss is :func:`~seqmotion.model.decoder_refinement_loss`: L1 reconstruction plus
-  ``lambda_velocity`` times the L1 between frame-to-frame changes.
+  ``lambda_velocity`` times the L1 between frame-to-frame changes;
+* with ``generated_weight`` > 0 the same loss is also taken on training pairs decoded from the
+  frozen generator's own codes. The generator stage tuned its decoder to those codes, and
+  refining on the encoder's codes of real motion alone lost that (FID 0.43 -> 0.66 on the
+  shipped model; 0.53 with this term, docs/training.md).
 
 It writes ``decoder.safetensors``, which the pipeline loads over the generator's decoder. The
 file records the SHA-256 of the ``generator.safetensors`` it started from, so a generator
@@ -24,18 +28,21 @@ retrained later is never paired with a stale refinement (loading says so and how
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
+from torch.utils.data import Dataset
 
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
-from seqmotion.model import ModelConfig, MotionAutoencoder, decoder_refinement_loss
+from seqmotion.model import FrozenTextFeatureCache, ModelConfig, SequentialMotionGenerator, decoder_refinement_loss
 from seqmotion.pretrained import (
     DECODER_FILE,
     GENERATOR_FILE,
@@ -49,6 +56,7 @@ from seqmotion.training.config import DecoderTrainConfig
 from seqmotion.training.datasets import (
     MotionStore,
     MotionWindowDataset,
+    PairBatch,
     SplitData,
     check_split,
     collate_windows,
@@ -56,25 +64,29 @@ from seqmotion.training.datasets import (
     load_split,
 )
 from seqmotion.training.distributed import Runtime
+from seqmotion.training.generator_trainer import generator_pairs, text_feature_requests
 from seqmotion.training.loop import (
     STATE_DIR,
     EpochStage,
     StageResult,
     barrier,
     prepare_model_folder,
+    prepare_text_features,
     run_epoch_stage,
     single_process_runtime,
 )
 
 log = logging.getLogger(__name__)
 
-_AUTOENCODER_PREFIX = "autoencoder."  # the autoencoder's tensors inside the generator's state dict
-
 
 def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
                   train_config: DecoderTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
-                  tensorboard: bool = False, command: Sequence[str] | None = None) -> StageResult:
-    """Refine (or resume refining) the decoder of the trained generator in ``run_dir`` on ``data_root``."""
+                  tensorboard: bool = False, command: Sequence[str] | None = None,
+                  text_features: FrozenTextFeatureCache | None = None) -> StageResult:
+    """Refine (or resume refining) the decoder of the trained generator in ``run_dir`` on ``data_root``.
+
+    ``text_features`` replaces the frozen text encoders the generated-code term reads (tests).
+    """
     started = time.perf_counter()
     runtime = runtime or single_process_runtime(train_config.device)
     run = Path(run_dir)
@@ -106,42 +118,134 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
                  "val_windows": len(val_set), "train_windows_crossing_a_boundary": round(crossing, 4),
                  "refined_from_generator_sha256": refined_from}
 
+    pairs: tuple[Dataset, Dataset] | None = None
+    pair_collate: Callable[[list], PairBatch] | None = None
+    cache = None
+    if train_config.generated_weight > 0:
+        train_pairs, val_pairs, pair_collate, text_pairs = generator_pairs(data_root, data_format, normalizer,
+                                                                           model_config)
+        pairs = (train_pairs, val_pairs)
+        sentences, tokens = text_feature_requests(model_config, text_pairs)
+        cache = prepare_text_features(model_config, run, runtime, sentences, tokens, text_features)
+        data_info["train_pairs"] = len(train_pairs)
+
     device = runtime.device
     torch.manual_seed(train_config.seed)
-    model = generator_autoencoder(generator_file, model_config).to(device)
-    model.encoder.requires_grad_(False)
-    optimizer = torch.optim.Adam(model.decoder.parameters(), lr=train_config.lr)
+    generator = SequentialMotionGenerator(model_config, cache)
+    _load_generator(generator, generator_file)
+    model = DecoderRefiner(generator, train_config.lambda_velocity, train_config.generated_weight).to(device)
+    optimizer = torch.optim.Adam(generator.autoencoder.decoder.parameters(), lr=train_config.lr)
 
-    def train_step(network: nn.Module, batch: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
-        # The encoder's input dropout stays on in training, as in the autoencoder stage: the
-        # decoder then also learns to decode codes that are a little off, as generated ones are.
-        features = batch.to(device, non_blocking=True)
-        losses = decoder_refinement_loss(features, network(features).reconstruction, train_config.lambda_velocity)
-        return losses.total, {"loss": float(losses.total.detach()), **losses.as_floats()}
+    def train_step(network: nn.Module, batch: RefinementBatch) -> tuple[torch.Tensor, dict[str, float]]:
+        losses = network(batch.to(device))
+        return losses["loss"], {k: float(v.detach()) for k, v in losses.items()}
 
-    def eval_step(network: nn.Module, batch: torch.Tensor) -> dict[str, float]:
-        return train_step(network, batch)[1]
+    def eval_step(network: nn.Module, batch: RefinementBatch) -> dict[str, float]:
+        return {k: float(v) for k, v in network(batch.to(device), teacher_forcing=False).items()}
 
     def save() -> None:
-        save_weights(run / DECODER_FILE, model.decoder.state_dict(), metadata={REFINED_FROM_KEY: refined_from})
+        save_weights(run / DECODER_FILE, generator.autoencoder.decoder.state_dict(),
+                     metadata={REFINED_FROM_KEY: refined_from})
 
+    train_items = RefinementItems(train_set, None if pairs is None else pairs[0])
+    val_items = RefinementItems(val_set, None if pairs is None else pairs[1])
     spec = EpochStage(stage="decoder", model=model, optimizer=optimizer, train_step=train_step,
-                      eval_step=eval_step, save_weights=save, train_set=train_set, val_set=val_set,
-                      collate=collate_windows, weights=run / DECODER_FILE, data_info=data_info)
+                      eval_step=eval_step, save_weights=save, train_set=train_items, val_set=val_items,
+                      collate=RefinementCollate(pair_collate, train_config.pair_batch_size),
+                      weights=run / DECODER_FILE, data_info=data_info)
     return run_epoch_stage(spec, train_config, runtime, run, resume=resume, tensorboard=tensorboard, command=command,
                            started=started)
 
 
-def generator_autoencoder(generator_file: Path, model_config: ModelConfig) -> MotionAutoencoder:
-    """The autoencoder inside a trained generator checkpoint (its frozen encoder, its fine-tuned decoder)."""
-    tensors = {name[len(_AUTOENCODER_PREFIX):]: value for name, value in load_weights(generator_file).items()
-               if name.startswith(_AUTOENCODER_PREFIX)}
-    model = MotionAutoencoder(model_config)
+class DecoderRefiner(nn.Module):
+    """The frozen generator with a trainable decoder, and the stage's loss as its forward.
+
+    One module with one forward, so DistributedDataParallel sees every use of the decoder.
+    """
+
+    def __init__(self, generator: SequentialMotionGenerator, lambda_velocity: float, generated_weight: float) -> None:
+        super().__init__()
+        self.generator = generator
+        self.lambda_velocity = lambda_velocity
+        self.generated_weight = generated_weight
+        generator.requires_grad_(False)
+        generator.autoencoder.decoder.requires_grad_(True)
+
+    def forward(self, batch: RefinementBatch, teacher_forcing: bool | None = None) -> dict[str, torch.Tensor]:
+        """The loss terms; ``teacher_forcing`` as in the generator stage (None: drawn per segment)."""
+        # The encoder's input dropout stays on in training, as in the autoencoder stage: the
+        # decoder then also learns to decode codes that are a little off, as generated ones are.
+        real = decoder_refinement_loss(batch.windows, self.generator.autoencoder(batch.windows).reconstruction,
+                                       self.lambda_velocity)
+        losses = {"loss": real.total, "real_reconstruction": real.reconstruction, "real_velocity": real.velocity}
+        if batch.pairs is not None and self.generated_weight > 0:
+            # The generator's own codes for real pairs (posterior z, teacher forcing as it was
+            # trained): what the decoder meets at inference, unlike the encoder's codes above.
+            output = self.generator(batch.pairs.first, batch.pairs.second, teacher_forcing=teacher_forcing)
+            segments = [(output.first, batch.pairs.first)]
+            if output.second is not None:
+                segments.append((output.second, batch.pairs.second))
+            unit = self.generator.config.unit_length
+            terms = [decoder_refinement_loss(target.motion.to(segment.motion), segment.motion, self.lambda_velocity,
+                                             segment.num_snippets * unit) for segment, target in segments]
+            generated = sum(term.total for term in terms) / len(terms)
+            losses["loss"] = real.total + self.generated_weight * generated
+            losses["generated_total"] = generated
+        return losses
+
+
+@dataclasses.dataclass(frozen=True)
+class RefinementBatch:
+    windows: torch.Tensor  # (B, window, 263) normalised real motion
+    pairs: PairBatch | None  # training pairs for the generated-code term (the generator moves them)
+
+    def __len__(self) -> int:
+        return len(self.windows)
+
+    def to(self, device: torch.device) -> RefinementBatch:
+        return RefinementBatch(self.windows.to(device, non_blocking=True), self.pairs)
+
+
+class RefinementItems(Dataset):
+    """Window i, and (when pairs are given) a training pair that goes with it.
+
+    The pair of window i is a fixed function of i, so both follow the loop's seeded window
+    order, and a resumed run sees the same pairs.
+    """
+
+    def __init__(self, windows: MotionWindowDataset, pairs: Dataset | None) -> None:
+        self.windows = windows
+        self.pairs = pairs
+
+    def __len__(self) -> int:
+        return len(self.windows)
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, Any]:
+        pair = None if self.pairs is None else self.pairs[(index * _PAIR_STRIDE) % len(self.pairs)]
+        return self.windows[index], pair
+
+
+_PAIR_STRIDE = 7919  # a prime: the windows of one sequence, consecutive indices, get unrelated pairs
+
+
+class RefinementCollate:
+    """Stack the windows; collate the pairs of the first ``pair_batch_size`` items only."""
+
+    def __init__(self, pair_collate: Callable[[list], PairBatch] | None, pair_batch_size: int) -> None:
+        self.pair_collate = pair_collate
+        self.pair_batch_size = pair_batch_size
+
+    def __call__(self, items: Sequence[tuple[torch.Tensor, Any]]) -> RefinementBatch:
+        windows = collate_windows([window for window, _ in items])
+        pairs = [pair for _, pair in items[: self.pair_batch_size] if pair is not None]
+        return RefinementBatch(windows, self.pair_collate(pairs) if pairs and self.pair_collate else None)
+
+
+def _load_generator(generator: SequentialMotionGenerator, generator_file: Path) -> None:
     try:
-        model.load_state_dict(tensors)
+        generator.load_state_dict(load_weights(generator_file))
     except RuntimeError as exc:
-        raise CheckpointError(f"{generator_file} does not hold an autoencoder of its model_config.json: {exc}") from exc
-    return model
+        raise CheckpointError(f"{generator_file} does not fit its model_config.json: {exc}") from exc
 
 
 def sequence_windows(data: SplitData, normalizer: Normalizer, window: int) -> MotionWindowDataset:

@@ -243,7 +243,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
                     "generator, run `seqmotion train decoder --no-resume --out %s ...` again (the pipeline "
                     "refuses the stale pair)", run, run)
     normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
-    train_set, val_set, collate, text_pairs = _generator_data(data_root, data_format, normalizer, model_config,
+    train_set, val_set, collate, text_pairs = generator_pairs(data_root, data_format, normalizer, model_config,
                                                                train_config.other_side_repeats)
     data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
                  "train_items": len(train_set), "val_items": len(val_set)}
@@ -299,7 +299,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     return result
 
 
-def _generator_data(data_root: str | os.PathLike[str], data_format: DataFormat, normalizer: Normalizer,
+def generator_pairs(data_root: str | os.PathLike[str], data_format: DataFormat, normalizer: Normalizer,
                     config: ModelConfig, other_side_repeats: int = 1,
                     ) -> tuple[PairDatasetLike, PairDatasetLike, Callable[[list], PairBatch],
                                list[tuple[SegmentText, SegmentText]]]:
