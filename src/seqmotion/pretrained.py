@@ -74,8 +74,8 @@ def load_normalizer(folder: str | os.PathLike[str], file_name: str = NORMALIZER_
         raise CheckpointError(f"bad normaliser in {path}: {exc}") from exc
 
 
-def load_refined_decoder(folder: str | os.PathLike[str]) -> dict[str, torch.Tensor] | None:
-    """The state dict of the folder's refined :class:`~seqmotion.model.autoencoder.MotionDecoder`, or None.
+def refined_decoder_file(folder: str | os.PathLike[str]) -> Path | None:
+    """The folder's refined decoder weights file, checked to belong to its generator; None if it has none.
 
     The decoder must have been refined from the folder's current generator: a generator
     retrained since then has a decoder of its own, and the old refinement would not match it.
@@ -104,4 +104,4 @@ def load_refined_decoder(folder: str | os.PathLike[str]) -> dict[str, torch.Tens
             f"the decoder refinement in {folder} has not finished ({DECODER_RECORD_FILE} names no stop_reason); "
             f"resume it with `seqmotion train decoder --out {folder} ...`, or delete {DECODER_FILE}"
         )
-    return load_weights(path)
+    return path

@@ -3,7 +3,8 @@
 The model stages share one ``--out`` folder and must be given the same ``--preset``,
 ``--mode`` and ablation options (the folder's ``model_config.json`` records them and a mismatch
 is refused). ``decoder`` is optional and ours: after the generator, it refines the motion
-decoder alone on real motion with a velocity term (:mod:`seqmotion.training.decoder_trainer`).
+decoder alone, on real motion and on the generator's own codes, with a velocity term
+(:mod:`seqmotion.training.decoder_trainer`).
 Training resumes from the folder's ``state/`` unless ``--no-resume``. Under
 ``torchrun --nproc_per_node N -m seqmotion.cli train ...`` the model stages run data-parallel.
 

@@ -146,10 +146,9 @@ def cast_rollout_bf16(model: SequentialMotionGenerator) -> None:
             child.to(torch.bfloat16)
 
 
-def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str,
-                        tensors: dict[str, torch.Tensor] | None = None) -> None:
-    """Load ``path`` (or its already-read ``tensors``) into ``module``, naming what does not fit."""
-    tensors = load_weights(path) if tensors is None else tensors
+def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> None:
+    """Load the safetensors file ``path`` into ``module``, naming what does not fit."""
+    tensors = load_weights(path)
     expected = module.state_dict()
     missing = sorted(set(expected) - set(tensors))
     unexpected = sorted(set(tensors) - set(expected))
@@ -363,9 +362,9 @@ class SequentialMotionPipeline:
         normalizer = pretrained.load_normalizer(folder)
         generator = SequentialMotionGenerator(config)
         _load_module_weights(generator, folder / pretrained.GENERATOR_FILE)
-        refined = pretrained.load_refined_decoder(folder) if refined_decoder else None
+        refined = pretrained.refined_decoder_file(folder) if refined_decoder else None
         if refined is not None:
-            _load_module_weights(generator.autoencoder.decoder, folder / pretrained.DECODER_FILE, refined)
+            _load_module_weights(generator.autoencoder.decoder, refined)
         estimator = None
         if (folder / pretrained.LENGTH_FILE).is_file():
             estimator = LengthEstimator(config)
