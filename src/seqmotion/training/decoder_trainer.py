@@ -122,8 +122,8 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     pair_collate: Callable[[list], PairBatch] | None = None
     cache = None
     if train_config.generated_weight > 0:
-        train_pairs, val_pairs, pair_collate, text_pairs = generator_pairs(data_root, data_format, normalizer,
-                                                                           model_config)
+        train_pairs, val_pairs, pair_collate, text_pairs = generator_pairs(
+            data_root, data_format, normalizer, model_config, loaded={"train": train_data, "val": val_data})
         pairs = (train_pairs, val_pairs)
         sentences, tokens = text_feature_requests(model_config, text_pairs)
         cache = prepare_text_features(model_config, run, runtime, sentences, tokens, text_features)

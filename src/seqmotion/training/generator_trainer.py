@@ -27,7 +27,7 @@ import logging
 import math
 import os
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +52,7 @@ from seqmotion.training.datasets import (
     SegmentPairDataset,
     SegmentText,
     SingleSegmentDataset,
+    SplitData,
     check_split,
     collate_pairs,
     collate_single_as_pairs,
@@ -301,14 +302,18 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
 
 def generator_pairs(data_root: str | os.PathLike[str], data_format: DataFormat, normalizer: Normalizer,
                     config: ModelConfig, other_side_repeats: int = 1,
+                    loaded: Mapping[str, SplitData] | None = None,
                     ) -> tuple[PairDatasetLike, PairDatasetLike, Callable[[list], PairBatch],
                                list[tuple[SegmentText, SegmentText]]]:
-    """Train / val datasets of the layout, their collate function and every (A, B) caption pair."""
+    """Train / val datasets of the layout, their collate function and every (A, B) caption pair.
+
+    ``loaded`` holds splits a caller has already read (by name), so they are not read again.
+    """
     if data_format != "sequential" and other_side_repeats > 1:
         raise InputError("--repeat-other-side needs sequential pairs with the built-in corpus's labels")
 
     def build(split: str) -> PairDatasetLike:
-        data = load_split(data_root, split, data_format)
+        data = loaded[split] if loaded and split in loaded else load_split(data_root, split, data_format)
         if data_format != "sequential":
             return SingleSegmentDataset(data, normalizer, config.unit_length, config.max_segment_frames)
         # Validation keeps the data's own mix, so its loss stays comparable across runs.
