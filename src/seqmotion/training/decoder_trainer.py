@@ -29,6 +29,7 @@ retrained later is never paired with a stale refinement (loading says so and how
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import os
 import time
@@ -207,10 +208,11 @@ class RefinementBatch:
 
 
 class RefinementItems(Dataset):
-    """Window i, and (when pairs are given) a training pair that goes with it.
+    """Window i, and (when pairs are given) a reader of the training pair that goes with it.
 
     The pair of window i is a fixed function of i, so both follow the loop's seeded window
-    order, and a resumed run sees the same pairs.
+    order, and a resumed run sees the same pairs. The pair is only a reader: a batch uses the
+    pairs of its first ``pair_batch_size`` items and the collate reads just those.
     """
 
     def __init__(self, windows: MotionWindowDataset, pairs: Dataset | None) -> None:
@@ -220,24 +222,25 @@ class RefinementItems(Dataset):
     def __len__(self) -> int:
         return len(self.windows)
 
-    def __getitem__(self, index: int) -> tuple[torch.Tensor, Any]:
-        pair = None if self.pairs is None else self.pairs[(index * _PAIR_STRIDE) % len(self.pairs)]
-        return self.windows[index], pair
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, Callable[[], Any] | None]:
+        if self.pairs is None:
+            return self.windows[index], None
+        return self.windows[index], functools.partial(self.pairs.__getitem__, (index * _PAIR_STRIDE) % len(self.pairs))
 
 
 _PAIR_STRIDE = 7919  # a prime: the windows of one sequence, consecutive indices, get unrelated pairs
 
 
 class RefinementCollate:
-    """Stack the windows; collate the pairs of the first ``pair_batch_size`` items only."""
+    """Stack the windows; read and collate the pairs of the first ``pair_batch_size`` items only."""
 
     def __init__(self, pair_collate: Callable[[list], PairBatch] | None, pair_batch_size: int) -> None:
         self.pair_collate = pair_collate
         self.pair_batch_size = pair_batch_size
 
-    def __call__(self, items: Sequence[tuple[torch.Tensor, Any]]) -> RefinementBatch:
+    def __call__(self, items: Sequence[tuple[torch.Tensor, Callable[[], Any] | None]]) -> RefinementBatch:
         windows = collate_windows([window for window, _ in items])
-        pairs = [pair for _, pair in items[: self.pair_batch_size] if pair is not None]
+        pairs = [read() for _, read in items[: self.pair_batch_size] if read is not None]
         return RefinementBatch(windows, self.pair_collate(pairs) if pairs and self.pair_collate else None)
 
 
