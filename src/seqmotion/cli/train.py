@@ -87,6 +87,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           help="number K of learnable transition tokens (default 2)")
     ablation.add_argument("--lambda-trans", type=_non_negative_float, default=None, metavar="X",
                           help="weight of the transition loss (default 0.1)")
+    ablation.add_argument("--lambda-kl", type=_non_negative_float, default=None, metavar="X",
+                          help="weight of the KL term between the VAE's posterior and prior (default 0.01)")
     ablation.add_argument("--no-curriculum", action="store_true",
                           help="train the generator on all lengths from the start (no segmented training)")
     extension = parser.add_argument_group("extensions (not in the paper)")
@@ -113,6 +115,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--no-transition", args.no_transition),
                                    ("--trans-tokens", args.trans_tokens is not None),
                                    ("--lambda-trans", args.lambda_trans is not None),
+                                   ("--lambda-kl", args.lambda_kl is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words)) if on]
     if given:
@@ -139,6 +142,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["num_trans_tokens"] = args.trans_tokens
     if args.lambda_trans is not None:
         changes["lambda_trans"] = args.lambda_trans
+    if args.lambda_kl is not None:
+        changes["lambda_kl"] = args.lambda_kl
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.fusion_previous_words:
@@ -180,7 +185,8 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
         command += ["--mode", args.mode]
     for flag, value in (("--max-steps", args.max_steps), ("--epochs", args.epochs), ("--threads", args.threads),
                         ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans),
-                        ("--repeat-other-side", args.repeat_other_side), ("--lambda-velocity", args.lambda_velocity),
+                        ("--lambda-kl", args.lambda_kl), ("--repeat-other-side", args.repeat_other_side),
+                        ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs)):
         if value is not None:

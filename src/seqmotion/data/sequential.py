@@ -39,6 +39,8 @@ logger = logging.getLogger(__name__)
 DEFAULT_MOTION_DIR = "joint_vecs"
 DEFAULT_TEXT_DIR = "texts"
 DEFAULT_LABEL_DIR = "labels"
+# The built-in corpus's per-sequence list of the grammar template that worded each segment.
+TEMPLATE_DIR = "templates"
 
 
 def segment_file_name(name: str, index: int) -> str:

@@ -5,6 +5,7 @@
     joint_vecs/<name>_C000.npy ...   (T_k, 263) float32 features of segment k (ST2M layout)
     texts/<name>.txt                 one 'caption#tokens' line per segment
     labels/<name>.json               the structured SegmentLabel of every segment
+    templates/<name>.json            the grammar template id that worded each segment ("wave.7")
     train.txt val.txt test.txt       sequence names, 0.8 / 0.05 / 0.15 by sequence
     Mean.npy Std.npy                 train-split statistics (group-averaged std)
     humanml3d/                       every segment as a HumanML3D clip, for single-text baselines:
@@ -65,9 +66,9 @@ from seqmotion.data import (
     write_sequential_sample,
     write_split,
 )
-from seqmotion.data.sequential import DEFAULT_MOTION_DIR, segment_file_name
+from seqmotion.data.sequential import DEFAULT_MOTION_DIR, TEMPLATE_DIR, segment_file_name
 from seqmotion.errors import DataFormatError, InputError
-from seqmotion.fileio import atomic_write, save_npy
+from seqmotion.fileio import atomic_write, save_npy, write_text
 from seqmotion.representation import compute_mean_std, features_to_joints, joints_to_features
 from seqmotion.representation.normalization import MIN_STD
 from seqmotion.skeleton import FPS
@@ -80,7 +81,7 @@ from seqmotion.synth.script import DEFAULT_SCRIPT, ScriptConfig, sample_num_segm
 log = logging.getLogger(__name__)
 
 # Bump whenever the same seed and preset would give different files.
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "2"
 
 SPLITS = ("train", "val", "test")
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.05, "test": 0.15}
@@ -228,6 +229,10 @@ def write_sequence(out_dir: Path, sequence: GeneratedSequence) -> None:
         Segment(features=features, caption=caption, label=label.to_json())
         for features, caption, label in zip(sequence.segment_features, captions, sequence.labels, strict=True)
     )
+    # Which paraphrase template worded each segment, so evaluation can report the captions
+    # worded by test-only templates apart. Written before the sample's text file, which is last.
+    template_ids = [d.template_id for d in sequence.descriptions]
+    write_text(out_dir / TEMPLATE_DIR / f"{sequence.name}.json", json.dumps(template_ids) + "\n")
     write_sequential_sample(out_dir, SequentialSample(name=sequence.name, segments=segments))
 
 

@@ -153,9 +153,19 @@ def _runs(labels: Sequence[SegmentLabel]) -> list[list[int]]:
 
 
 def _joined(labels: Sequence[SegmentLabel], run: list[int]) -> SegmentLabel:
-    """The label a run is performed with: its first label, with distances added up."""
+    """The label a run is performed with: its first label, with distances and repetitions added up.
+
+    Both are summed because the run is performed over all its segments' frames: with the head's
+    count alone, a jump forward did all its jumps in the first segment and stood still through
+    the "keep going" ones.
+    """
     head = labels[run[0]]
+    if len(run) == 1:
+        return head
     distances = [labels[k].distance_m for k in run]
-    if len(run) == 1 or any(d is None for d in distances):
-        return head if len(run) == 1 else dataclasses.replace(head, distance_m=None)
-    return dataclasses.replace(head, distance_m=float(sum(distances)))
+    repetitions = [labels[k].repetitions for k in run]
+    return dataclasses.replace(
+        head,
+        distance_m=None if any(d is None for d in distances) else float(sum(distances)),  # type: ignore[arg-type]
+        repetitions=None if any(r is None for r in repetitions) else int(sum(repetitions)),  # type: ignore[arg-type]
+    )
