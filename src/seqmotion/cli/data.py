@@ -44,10 +44,45 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     preview.add_argument("--num", type=positive_int, default=3, help="number of sequences (default 3)")
     add_seed(preview)
     add_output(preview, required=False, help_text="folder for the drawings (default: DIR/preview)")
+    vocabulary = actions.add_parser(
+        "vocabulary",
+        help="write a model folder's list of actions and example phrasings (the unknown-text check)",
+        description="Collect up to --per-action distinct training captions of every action family and "
+        "referential kind of a labelled corpus into MODEL/vocabulary.json, which `seqmotion actions` lists "
+        "and generation uses to warn about texts unlike anything the model was trained on.",
+    )
+    vocabulary.add_argument("corpus", type=Path, metavar="DIR", help="labelled corpus folder (written by 'data synth')")
+    vocabulary.add_argument("--model", type=Path, required=True, metavar="MODEL", help="model folder to write into")
+    vocabulary.add_argument("--per-action", type=positive_int, default=40, metavar="N",
+                            help="example captions per action (default 40)")
+    add_seed(vocabulary)
     parser.set_defaults(func=run)
 
 
+def _write_vocabulary(args: argparse.Namespace) -> int:
+    from seqmotion.data import load_sequential
+    from seqmotion.errors import InputError
+    from seqmotion.pipeline.vocabulary import build_vocabulary
+
+    if not args.model.is_dir():
+        raise InputError(f"model folder not found: {args.model}")
+    captions = []
+    for sample in load_sequential(args.corpus, "train"):
+        for segment in sample.segments:
+            if segment.label is None:
+                raise InputError(f"{args.corpus} has no structured labels (sample {sample.name}); the vocabulary "
+                                 "needs the built-in corpus")
+            action = segment.label.get("reference") or segment.label["family"]
+            captions.append((str(action), segment.caption.text))
+    vocabulary = build_vocabulary(captions, examples_per_action=args.per_action, seed=args.seed)
+    path = vocabulary.save(args.model)
+    print(f"{path}: {len(vocabulary.actions)} actions, {sum(map(len, vocabulary.examples.values()))} examples")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.data_command == "vocabulary":
+        return _write_vocabulary(args)
     if args.data_command == "synth":
         from seqmotion.synth.corpus import synthesize
 

@@ -95,6 +95,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     extension.add_argument("--fusion-previous-words", action="store_true",
                            help="the L2G attention also reads the previous text's words (measured in "
                                 "docs/training.md; the shipped default is trained without it)")
+    extension.add_argument("--prior-ratio", type=_non_negative_float, default=None, metavar="P",
+                           help="generator: share of training segments decoded from the prior's z instead of the "
+                                "posterior's (default 0, the paper; trains the path generation uses)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
     extension.add_argument("--lambda-velocity", type=_non_negative_float, default=None, metavar="X",
@@ -116,6 +119,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--trans-tokens", args.trans_tokens is not None),
                                    ("--lambda-trans", args.lambda_trans is not None),
                                    ("--lambda-kl", args.lambda_kl is not None),
+                                   ("--prior-ratio", args.prior_ratio is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words)) if on]
     if given:
@@ -144,6 +148,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["lambda_trans"] = args.lambda_trans
     if args.lambda_kl is not None:
         changes["lambda_kl"] = args.lambda_kl
+    if args.prior_ratio is not None:
+        changes["prior_ratio"] = args.prior_ratio
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.fusion_previous_words:
@@ -185,7 +191,8 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
         command += ["--mode", args.mode]
     for flag, value in (("--max-steps", args.max_steps), ("--epochs", args.epochs), ("--threads", args.threads),
                         ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans),
-                        ("--lambda-kl", args.lambda_kl), ("--repeat-other-side", args.repeat_other_side),
+                        ("--lambda-kl", args.lambda_kl), ("--prior-ratio", args.prior_ratio),
+                        ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs)):

@@ -472,12 +472,14 @@ class LabelFollowingReport:
 GenerateFn = Callable[[SequentialSample, int], tuple[np.ndarray, list[int]]]
 
 
-def evaluate_label_following(samples: Sequence[SequentialSample], data_root: str | os.PathLike[str],
+def evaluate_label_following(samples: Sequence[SequentialSample], data_root: str | os.PathLike[str] | None,
                              generate: GenerateFn, seeds: Sequence[int]) -> LabelFollowingReport:
     """Label following of ``generate(sample, seed) -> (joints, segment starts)`` over ``seeds``.
 
-    The real motions (their own features, recovered to joints) are checked once: how close they
-    come to 1 is how far the checker can be trusted.
+    Sequence i is generated with seed ``s + i`` for each s of ``seeds``. The real motions (their
+    own features, recovered to joints) are checked once: how close they come to 1 is how far
+    the checker can be trusted. ``data_root`` (the corpus folder) supplies the held-out template
+    flags; without it the held-out rows are empty.
     """
     if not seeds:
         raise InputError("label following needs at least one seed")
@@ -486,7 +488,7 @@ def evaluate_label_following(samples: Sequence[SequentialSample], data_root: str
     prepared = []
     for sample in samples:
         labels = sample_labels(sample)
-        held_out = held_out_segments(data_root, sample)
+        held_out = None if data_root is None else held_out_segments(data_root, sample)
         bounds = [0, *np.cumsum(sample.segment_lengths)[:-1].tolist()]
         everything, unseen = check_motion(features_to_joints(sample.concatenated_features()), bounds, labels,
                                           held_out)

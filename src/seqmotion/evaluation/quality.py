@@ -14,6 +14,10 @@ the generated motion is compared with the real one on:
   performance depends on the previous text, is the final body state right (pelvis height,
   knees, thighs), and does "the other hand" move the opposite wrist. The same checker is run
   on the real motions, whose accuracy bounds what the checker can tell;
+* **label following** (see :mod:`seqmotion.evaluation.label_following`): on every segment, is
+  every attribute its structured label fixes right (action, direction, side, distance, turn
+  angle, final state), over ``label_seeds`` seeds (mean ± 95% CI), with the segments whose
+  captions come from test-only templates as a separate row;
 * **sample spread**: how different two samples of the same script are (mean per-frame distance
   between their normalised features, over the first ``spread_sequences`` sequences). It has
   no target; it shows what a lower sampling ``temperature`` costs in variety.
@@ -34,21 +38,14 @@ from seqmotion.cli.options import add_refined_decoder, add_resolve_references, a
 from seqmotion.data import SequentialSample, load_sequential
 from seqmotion.errors import InputError, SeqmotionError
 from seqmotion.evaluation.context import ContextResult, check_sequence
+from seqmotion.evaluation.label_following import evaluate_label_following, sample_labels
 from seqmotion.evaluation.transitions import transition_fluency
 from seqmotion.model import check_temperature
 from seqmotion.pipeline.pipeline import DEFAULT_TEMPERATURE, SequentialMotionPipeline
 from seqmotion.representation import Normalizer, features_to_joints
-from seqmotion.synth.labels import SegmentLabel
 from seqmotion.training.datasets import training_normalizer
 
 log = logging.getLogger(__name__)
-
-
-def _labels(sample: SequentialSample) -> list[SegmentLabel]:
-    labels = [segment.label for segment in sample.segments]
-    if any(label is None for label in labels):
-        raise InputError(f"sample {sample.name} has no structured labels; the context check needs the built-in corpus")
-    return [SegmentLabel.from_json(label) for label in labels]  # type: ignore[arg-type]
 
 
 def _boundaries(lengths: Sequence[int]) -> list[int]:
@@ -74,16 +71,23 @@ def sample_spread(pipeline: SequentialMotionPipeline, samples: Sequence[Sequenti
 def evaluate_quality(pipeline: SequentialMotionPipeline, samples: Sequence[SequentialSample],
                      normalizer: Normalizer, seed: int = 0, joint_decoding: bool = True, slerp: bool = False,
                      temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True,
-                     spread_sequences: int = 50) -> dict:
-    """Transition fluency, context accuracy and sample spread of ``pipeline``; the first two also for real motion."""
+                     spread_sequences: int = 50, label_seeds: int = 5, data_root: str | Path | None = None) -> dict:
+    """Transition fluency, context accuracy, label following and sample spread of ``pipeline``.
+
+    The first three are also reported for the real motions. ``data_root`` is the corpus folder
+    (for the held-out template row; without it that row is empty); ``label_seeds`` 0 skips the
+    label following.
+    """
     if spread_sequences < 0:
         raise InputError(f"spread_sequences must be >= 0, got {spread_sequences}")
+    if label_seeds < 0:
+        raise InputError(f"label_seeds must be >= 0, got {label_seeds}")
     real_fluency: list[float] = []
     generated_fluency: list[float] = []
     real_context = ContextResult()
     generated_context = ContextResult()
     for index, sample in enumerate(samples):
-        labels = _labels(sample)
+        labels = sample_labels(sample)
         real_features = sample.concatenated_features()
         real_bounds = _boundaries(sample.segment_lengths)
         real_fluency += transition_fluency(real_features, real_bounds, normalizer)
@@ -100,6 +104,19 @@ def evaluate_quality(pipeline: SequentialMotionPipeline, samples: Sequence[Seque
     spread_samples = samples[:spread_sequences]
     spread = (sample_spread(pipeline, spread_samples, normalizer, seed, joint_decoding, slerp, temperature,
                             resolve_references) if spread_samples else float("nan"))
+    label_following = None
+    if label_seeds:
+        def generate(sample: SequentialSample, seed_: int) -> tuple[np.ndarray, list[int]]:
+            texts = [segment.caption.text for segment in sample.segments]
+            seconds = [segment.length / pipeline.fps for segment in sample.segments]
+            motion = pipeline(texts, seconds, seed=seed_, joint_decoding=joint_decoding, slerp=slerp,
+                              temperature=temperature, resolve_references=resolve_references)
+            return motion.joints, [span.start for span in motion.spans]
+
+        # Seed s of sequence i is seed + s * 1000 + i, so seed 0 repeats the motions above.
+        report = evaluate_label_following(samples, data_root, generate,
+                                          [seed + 1000 * s for s in range(label_seeds)])
+        label_following = report.as_dict()
     return {
         "sequences": len(samples),
         "temperature": temperature,
@@ -109,6 +126,7 @@ def evaluate_quality(pipeline: SequentialMotionPipeline, samples: Sequence[Seque
         "transition_fluency": {"real": real_tf, "generated": generated_tf, "ratio": generated_tf / real_tf},
         "context": {"real": real_context.as_dict(), "generated": generated_context.as_dict()},
         "sample_spread": {"sequences": len(spread_samples), "generated": spread},
+        "label_following": label_following,
     }
 
 
@@ -129,6 +147,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     add_refined_decoder(parser)
     parser.add_argument("--spread-sequences", type=int, default=50, metavar="N",
                         help="sequences whose two samples measure the sample spread (default 50; 0 skips it)")
+    parser.add_argument("--label-seeds", type=int, default=5, metavar="N",
+                        help="seeds over which label following is measured (default 5; 0 skips it)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
@@ -143,7 +163,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         report = evaluate_quality(pipeline, samples, training_normalizer(args.data), seed=args.seed,
                                   joint_decoding=not args.segment_decoding, slerp=args.slerp,
                                   temperature=temperature, resolve_references=not args.no_resolve_references,
-                                  spread_sequences=args.spread_sequences)
+                                  spread_sequences=args.spread_sequences, label_seeds=args.label_seeds,
+                                  data_root=args.data)
     except SeqmotionError as exc:
         print(f"quality: error: {exc}", file=sys.stderr)
         return 2

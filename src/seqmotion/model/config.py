@@ -106,6 +106,9 @@ class ModelConfig:
 
     # Training schedule that the trainer reads (teacher forcing, segmented training).
     teacher_forcing_ratio: float = 0.4
+    # Share of training segments decoded from the prior's z instead of the posterior's (not in the
+    # paper, which always decodes the posterior's): trains the path that generation uses.
+    prior_ratio: float = 0.0
     curriculum: bool = True
     curriculum_start_snippets: int = 10
     curriculum_max_sub_epochs: int = 50
@@ -136,7 +139,7 @@ class ModelConfig:
             raise InputError(f"unit_length must be 4 (two stride-2 convolutions), got {self.unit_length}")
         if self.max_segment_frames % self.unit_length:
             raise InputError(f"max_segment_frames must be a multiple of {self.unit_length}")
-        for name in ("ae_dropout", "trans_dropout", "teacher_forcing_ratio"):
+        for name in ("ae_dropout", "trans_dropout", "teacher_forcing_ratio", "prior_ratio"):
             if getattr(self, name) > 1:
                 raise InputError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if self.code_dim % self.trans_heads:
@@ -286,7 +289,7 @@ class ModelConfig:
 
 _FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)
 
-_ADDED_FIELD_DEFAULTS: dict[str, Any] = {"fusion_previous_words": False}
+_ADDED_FIELD_DEFAULTS: dict[str, Any] = {"fusion_previous_words": False, "prior_ratio": 0.0}
 
 
 def _check_field_types(config: ModelConfig) -> None:

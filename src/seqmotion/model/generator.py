@@ -275,17 +275,19 @@ class SequentialMotionGenerator(nn.Module):
     # Training ------------------------------------------------------------------------------
 
     def forward(self, first: SegmentBatch, second: SegmentBatch, teacher_forcing: bool | None = None,
-                use_prior: bool = False) -> PairOutput:
+                use_prior: bool | None = None) -> PairOutput:
         """Same as :meth:`forward_pair`, so DistributedDataParallel can wrap the model."""
         return self.forward_pair(first, second, teacher_forcing, use_prior)
 
     def forward_pair(self, first: SegmentBatch, second: SegmentBatch, teacher_forcing: bool | None = None,
-                     use_prior: bool = False) -> PairOutput:
+                     use_prior: bool | None = None) -> PairOutput:
         """Training forward for adjacent segments (A = ``first``, B = ``second``) and the losses of Eq. 6.
 
         ``teacher_forcing`` None draws it per segment with ``config.teacher_forcing_ratio`` (from
         torch's global RNG); validation passes False, and ``use_prior=True`` decodes from the
-        prior's z as the official validation does.
+        prior's z as the official validation does. ``use_prior`` None draws it per segment with
+        ``config.prior_ratio`` (0 in the paper: training always decodes the posterior's z).
+        Decoding the prior's z trains the path generation takes: text and history to z to motion.
         """
         for batch in (first, second):
             self._check_batch(batch)
@@ -293,17 +295,20 @@ class SequentialMotionGenerator(nn.Module):
             raise InputError(f"pair halves have different batch sizes: {len(first.texts)} and {len(second.texts)}")
         if self.config.mode == "t2m_joint":
             return self._forward_joint(first, second, teacher_forcing, use_prior)
-        pred_a = self._train_segment(first, None, None, self._draw_teacher_forcing(teacher_forcing), use_prior)
-        pred_b = self._train_segment(second, first, pred_a, self._draw_teacher_forcing(teacher_forcing), use_prior)
+        pred_a = self._train_segment(first, None, None, self._draw_teacher_forcing(teacher_forcing),
+                                     self._draw_prior(use_prior))
+        pred_b = self._train_segment(second, first, pred_a, self._draw_teacher_forcing(teacher_forcing),
+                                     self._draw_prior(use_prior))
         batch_index = torch.arange(len(first.texts), device=pred_a.motion.device)
         last_a = pred_a.motion[batch_index, first.lengths.to(batch_index.device) - 1]
         trans = transition_loss(last_a, pred_b.motion[:, 0])
         return PairOutput(self._losses([pred_a, pred_b], [first, second], trans), pred_a, pred_b)
 
     def _forward_joint(self, first: SegmentBatch, second: SegmentBatch, teacher_forcing: bool | None,
-                       use_prior: bool) -> PairOutput:
+                       use_prior: bool | None) -> PairOutput:
         joint = _join_segments(first, second)
-        pred = self._train_segment(joint, None, None, self._draw_teacher_forcing(teacher_forcing), use_prior)
+        pred = self._train_segment(joint, None, None, self._draw_teacher_forcing(teacher_forcing),
+                                   self._draw_prior(use_prior))
         return PairOutput(self._losses([pred], [joint], pred.motion.new_zeros(())), pred, None)
 
     def _train_segment(self, batch: SegmentBatch, previous: SegmentBatch | None,
@@ -382,6 +387,12 @@ class SequentialMotionGenerator(nn.Module):
         if override is not None:
             return bool(override)
         return bool(torch.rand(()) < self.config.teacher_forcing_ratio)
+
+    def _draw_prior(self, override: bool | None) -> bool:
+        if override is not None:
+            return bool(override)
+        # No draw at ratio 0, so the paper's recipe consumes the same random numbers as before.
+        return self.config.prior_ratio > 0 and bool(torch.rand(()) < self.config.prior_ratio)
 
     # Inference -----------------------------------------------------------------------------
 

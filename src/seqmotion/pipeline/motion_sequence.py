@@ -63,6 +63,8 @@ class MotionSequence:
     sample: int = 0
     start_frame: int = 0
     temperature: float | None = None  # the sampling temperature; None: not recorded
+    # What the pipeline warned about (texts unlike the training texts, durations that look like frame counts).
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         features = _frozen_array(self.features, (layout.NUM_FEATURES,), "features")
@@ -74,6 +76,9 @@ class MotionSequence:
         object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "spans", check_spans(tuple(self.spans), len(features)))
         object.__setattr__(self, "chunks", check_spans(tuple(self.chunks), len(features)))
+        if not all(isinstance(w, str) for w in self.warnings):
+            raise InputError("warnings must be strings")
+        object.__setattr__(self, "warnings", tuple(self.warnings))
         if self.start_frame < 0:
             raise InputError(f"start_frame must be >= 0, got {self.start_frame}")
 

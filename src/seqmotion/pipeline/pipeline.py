@@ -12,6 +12,13 @@ text itself and their previous codes the segment just generated. Every segment's
 features are de-normalised and concatenated; the joints are recovered from the whole
 concatenation, so the root trajectory continues across segments.
 
+Skeleton: the network's 263-d features do not constrain bone lengths (a recovered forearm can
+stretch and shrink from frame to frame), so the recovered joints are projected onto one rigid
+skeleton (:func:`~seqmotion.export.ik.project_to_skeleton`: each bone keeps its direction and
+takes its length) whose branch geometry comes from the model's mean pose. Every output — the
+joints array, the BVH, the MP4, the web JSON — shows that one skeleton, and the BVH reproduces
+the joints. ``MotionSequence.features`` stay the network's own output.
+
 Randomness: every segment draws its latent noise from its own generator, seeded from
 ``(seed, segment index)``, and every estimated duration from ``(seed, text index)``. A result
 therefore depends only on the seed and on what came before it, which is why a streaming
@@ -38,6 +45,7 @@ from torch import nn
 
 from seqmotion import pretrained, skeleton
 from seqmotion.errors import CheckpointError, InputError
+from seqmotion.export.ik import fit_rest_offsets, project_to_skeleton
 from seqmotion.model import (
     PRESET_NAMES,
     LengthEstimator,
@@ -59,7 +67,8 @@ from seqmotion.pipeline.script import (
     seconds_to_snippets,
 )
 from seqmotion.pipeline.slerp import fill_gap
-from seqmotion.representation import Normalizer, features_to_joints_torch
+from seqmotion.pipeline.vocabulary import ActionVocabulary, VocabularyChecker, duration_warnings
+from seqmotion.representation import Normalizer, features_to_joints, features_to_joints_torch
 from seqmotion.timeline import SegmentSpan
 from seqmotion.training.checkpoint import load_weights
 
@@ -320,7 +329,8 @@ class SequentialMotionPipeline:
     """
 
     def __init__(self, model: SequentialMotionGenerator, normalizer: Normalizer,
-                 length_estimator: LengthEstimator | None = None, refined_decoder: bool = False) -> None:
+                 length_estimator: LengthEstimator | None = None, refined_decoder: bool = False,
+                 vocabulary: ActionVocabulary | None = None) -> None:
         if model.text_features is None:
             raise InputError("the generator has no text features attached (attach_text_features)")
         self.model = model.eval()
@@ -331,6 +341,16 @@ class SequentialMotionPipeline:
         self.config: ModelConfig = model.config
         self.device = model.autoencoder.encoder.conv1.weight.device
         self.fps = skeleton.FPS
+        # The one rigid skeleton every output of this model is projected onto (module docstring).
+        self.rest_offsets = rest_offsets_of(normalizer)
+        # The unknown-text check (pipeline.vocabulary) is calibrated on MiniLM sentence features,
+        # so it runs only for models whose global text encoder is that MiniLM.
+        self.vocabulary = vocabulary
+        self._vocabulary_checker = None
+        if vocabulary is not None and self.config.global_text_encoder == "minilm":
+            features = model.text_features
+            self._vocabulary_checker = VocabularyChecker(
+                vocabulary, lambda texts: features.sentence_features(texts).numpy())
 
     @classmethod
     def from_pretrained(cls, model: str | os.PathLike[str] = pretrained.DEFAULT_NAME, device: str = "auto",
@@ -382,7 +402,8 @@ class SequentialMotionPipeline:
             cast_rollout_bf16(generator)
         log.info("loaded %s (%s preset sizes, mode %s) on %s%s in %.1f s", folder, _preset_name(config), config.mode,
                  target, f" with {quantize} weights" if quantize else "", time.perf_counter() - started)
-        return cls(generator, normalizer, estimator, refined_decoder=refined is not None)
+        return cls(generator, normalizer, estimator, refined_decoder=refined is not None,
+                   vocabulary=ActionVocabulary.load(folder))
 
     # Generation ----------------------------------------------------------------------------
 
@@ -425,8 +446,9 @@ class SequentialMotionPipeline:
         bounds = np.cumsum([0, *segments_per_text])
         per_sample = [[segments[a:b] for a, b in itertools.pairwise(bounds)] for segments in stream.segments]
         features = [np.concatenate(segments).astype(np.float32) for segments in stream.segments]
-        joints = recover_joints(features)
-        motions = [self._assemble(items, segments, f, j, stream, b)
+        joints = [self.onto_skeleton(j) for j in recover_joints(features)]
+        warnings = self.text_warnings([item.text for item in items], [item.seconds for item in items])
+        motions = [self._assemble(items, segments, f, j, stream, b, warnings)
                    for b, (segments, f, j) in enumerate(zip(per_sample, features, joints, strict=True))]
         log.info("generated %d sample(s), %d frames, %d segment(s) in %.2f s", num_samples,
                  sum(m.num_frames for m in motions), stream.num_segments, time.perf_counter() - started)
@@ -458,8 +480,24 @@ class SequentialMotionPipeline:
             logits = self.length_estimator(tokens.to(self.device), lengths)
         return sample_num_snippets(logits.expand(batch, -1), min_snippets=MIN_SNIPPETS, generator=generator).cpu()
 
+    def text_warnings(self, texts: Sequence[str], seconds: Sequence[float | None]) -> tuple[str, ...]:
+        """Warnings about the script, each also logged: unknown texts (see :mod:`.vocabulary`) and
+        ``#`` durations that look like frame counts."""
+        warnings = duration_warnings(texts, seconds)
+        if self._vocabulary_checker is not None:
+            unique = list(dict.fromkeys(texts))
+            warnings += [w for m in self._vocabulary_checker.match(unique) if (w := m.warning()) is not None]
+        for warning in warnings:
+            log.warning("%s", warning)
+        return tuple(warnings)
+
+    def onto_skeleton(self, joints: np.ndarray) -> np.ndarray:
+        """Recovered joints (T, 22, 3) projected onto this model's rigid skeleton, float32."""
+        return project_to_skeleton(np.asarray(joints, dtype=np.float64), self.rest_offsets).astype(np.float32)
+
     def _assemble(self, items: Sequence[ScriptItem], segments_per_text: list[list[np.ndarray]], features: np.ndarray,
-                  joints: np.ndarray, stream: GenerationStream, sample: int) -> MotionSequence:
+                  joints: np.ndarray, stream: GenerationStream, sample: int,
+                  warnings: tuple[str, ...] = ()) -> MotionSequence:
         spans, chunks, start = [], [], 0
         for item, pieces in zip(items, segments_per_text, strict=True):
             text_start = start
@@ -468,12 +506,19 @@ class SequentialMotionPipeline:
                 start += len(piece)
             spans.append(SegmentSpan(item.text, text_start, start))
         return MotionSequence(features=features, joints=joints, spans=tuple(spans), chunks=tuple(chunks),
-                              fps=self.fps, seed=stream.seed, sample=sample, temperature=stream.temperature)
+                              fps=self.fps, seed=stream.seed, sample=sample, temperature=stream.temperature,
+                              warnings=warnings)
 
     def __repr__(self) -> str:
         estimator = "with" if self.length_estimator is not None else "without"
         return (f"SequentialMotionPipeline({_preset_name(self.config)} sizes, mode={self.config.mode}, "
                 f"device={self.device}, {estimator} length estimator)")
+
+
+def rest_offsets_of(normalizer: Normalizer) -> np.ndarray:
+    """Rest offsets (22, 3) of the skeleton fitted to the dataset's mean pose (the normaliser's mean)."""
+    mean_pose = features_to_joints(np.asarray(normalizer.mean, dtype=np.float64)[None], method="ric")
+    return fit_rest_offsets(mean_pose)
 
 
 def recover_joints(features: Sequence[np.ndarray]) -> list[np.ndarray]:

@@ -96,6 +96,7 @@ class GenerationSession:
 
     def _clear(self) -> None:
         self._pieces: list[MotionSequence] = []
+        self._warnings: list[str] = []
         self._root: RootState | None = None
         self._spans: list[SegmentSpan] = []  # every text, in whole-motion frames
         self._chunks: list[SegmentSpan] = []  # every model segment, in whole-motion frames
@@ -139,6 +140,10 @@ class GenerationSession:
         keep = len(features) - self._stream.provisional_frames
         self._pending = features[keep:]
         piece = self._piece(features[:keep], self.num_frames, advance=True)
+        warnings = self.pipeline.text_warnings([item.text], [item.seconds])
+        if warnings:
+            piece = dataclasses.replace(piece, warnings=warnings)
+            self._warnings += warnings
         self._pieces.append(piece)
         return piece
 
@@ -158,6 +163,8 @@ class GenerationSession:
             if advance:
                 self._root = root
         end_frame = start_frame + len(features)
+        # Projected after the root bookkeeping: the projection keeps the pelvis where it is.
+        joints = self.pipeline.onto_skeleton(joints)
         return MotionSequence(
             features=features, joints=joints, spans=_clip(self._spans, start_frame, end_frame),
             chunks=_clip(self._chunks, start_frame, end_frame), fps=self.pipeline.fps, seed=self.seed,
@@ -175,7 +182,7 @@ class GenerationSession:
             features=np.concatenate([p.features for p in pieces]),
             joints=np.concatenate([p.joints for p in pieces]),
             spans=tuple(self._spans), chunks=tuple(self._chunks), fps=self.pipeline.fps, seed=self.seed,
-            temperature=self.temperature,
+            temperature=self.temperature, warnings=tuple(self._warnings),
         )
 
     def reset(self) -> None:

@@ -1,0 +1,163 @@
+"""What the model knows how to do: its actions, example phrasings, and a check for unknown texts.
+
+A model trained on the built-in corpus can perform its 50 action families (and follow its
+referential texts: "now with the other hand", "do it again", ...), and nothing else: asked to
+"do a cartwheel" it makes the nearest thing it knows, usually standing still. The
+:class:`ActionVocabulary` of a model folder (``vocabulary.json``) lists, per action, example
+captions from the training split. A text is *known* when its sentence embedding (the bundled
+MiniLM, the model's own global text encoder) has cosine similarity at least ``threshold`` with
+some example; otherwise the pipeline puts a warning on the result naming the nearest action.
+
+The threshold is calibrated on a labelled list of in- and out-of-vocabulary texts
+(``benchmarks/vocabulary_texts.tsv``; precision and recall in ``docs/generation.md``).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from seqmotion.errors import DataFormatError, InputError
+from seqmotion.fileio import write_text
+
+VOCABULARY_FILE = "vocabulary.json"
+VOCABULARY_VERSION = 1
+# Cosine similarity to the nearest training example below which a text counts as unknown.
+DEFAULT_THRESHOLD = 0.6
+# Example captions kept per action (more examples: better recall, slower check).
+EXAMPLES_PER_ACTION = 40
+# A '#' duration this long (in seconds), written as a whole number, is more likely a frame count.
+FRAME_COUNT_SUSPECT_SECONDS = 20
+
+SentenceEmbedder = Callable[[Sequence[str]], np.ndarray]
+
+
+@dataclasses.dataclass(frozen=True)
+class VocabularyMatch:
+    """How a text relates to the model's actions."""
+
+    text: str
+    nearest_action: str
+    nearest_example: str
+    similarity: float
+    known: bool
+
+    def warning(self) -> str | None:
+        """A one-line warning for an unknown text, else None."""
+        if self.known:
+            return None
+        return (f"{self.text!r} is not like anything the model was trained on (similarity {self.similarity:.2f} "
+                f"to the nearest example); the nearest supported action is {self.nearest_action!r} "
+                f"(e.g. {self.nearest_example!r}); `seqmotion actions` lists what the model can do")
+
+
+@dataclasses.dataclass(frozen=True)
+class ActionVocabulary:
+    """Example captions per action and the similarity threshold of the unknown-text check."""
+
+    examples: dict[str, tuple[str, ...]]
+    threshold: float = DEFAULT_THRESHOLD
+
+    def __post_init__(self) -> None:
+        if not self.examples or any(not texts for texts in self.examples.values()):
+            raise InputError("a vocabulary needs at least one example for every action")
+        if not (isinstance(self.threshold, int | float) and math.isfinite(self.threshold)
+                and -1.0 <= self.threshold <= 1.0):
+            raise InputError(f"vocabulary threshold must be a number in [-1, 1], got {self.threshold!r}")
+
+    @property
+    def actions(self) -> tuple[str, ...]:
+        return tuple(self.examples)
+
+    def save(self, folder: str | os.PathLike[str]) -> Path:
+        path = Path(folder) / VOCABULARY_FILE
+        data = {"version": VOCABULARY_VERSION, "threshold": self.threshold,
+                "examples": {action: list(texts) for action, texts in self.examples.items()}}
+        write_text(path, json.dumps(data, indent=1) + "\n")
+        return path
+
+    @classmethod
+    def load(cls, folder: str | os.PathLike[str]) -> ActionVocabulary | None:
+        """The folder's vocabulary, or None when it has none (models trained before it existed)."""
+        path = Path(folder) / VOCABULARY_FILE
+        if not path.is_file():
+            return None
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise DataFormatError(f"unreadable {path}: {exc}") from None
+        if not isinstance(data, dict) or data.get("version") != VOCABULARY_VERSION:
+            raise DataFormatError(f"{path}: expected a version {VOCABULARY_VERSION} vocabulary")
+        examples = data.get("examples")
+        if not isinstance(examples, dict) or not all(
+                isinstance(v, list) and all(isinstance(t, str) for t in v) for v in examples.values()):
+            raise DataFormatError(f"{path}: 'examples' must map action names to lists of texts")
+        try:
+            return cls({str(k): tuple(v) for k, v in examples.items()}, float(data.get("threshold", DEFAULT_THRESHOLD)))
+        except (InputError, TypeError, ValueError) as exc:
+            raise DataFormatError(f"{path}: {exc}") from None
+
+
+class VocabularyChecker:
+    """Matches texts against a vocabulary with a sentence embedder (embeddings computed once)."""
+
+    def __init__(self, vocabulary: ActionVocabulary, embed: SentenceEmbedder) -> None:
+        self.vocabulary = vocabulary
+        self._embed = embed
+        self._texts = [text for texts in vocabulary.examples.values() for text in texts]
+        self._actions = [action for action, texts in vocabulary.examples.items() for _ in texts]
+        self._matrix: np.ndarray | None = None
+
+    def _unit(self, texts: Sequence[str]) -> np.ndarray:
+        vectors = np.asarray(self._embed(list(texts)), dtype=np.float64)
+        return vectors / np.maximum(np.linalg.norm(vectors, axis=-1, keepdims=True), 1e-12)
+
+    def match(self, texts: Sequence[str]) -> list[VocabularyMatch]:
+        """The nearest example (and its action) of every text, and whether the text is known."""
+        if not texts:
+            return []
+        if self._matrix is None:
+            self._matrix = self._unit(self._texts)
+        similarity = self._unit(texts) @ self._matrix.T
+        best = similarity.argmax(axis=1)
+        return [VocabularyMatch(text, self._actions[b], self._texts[b], float(similarity[i, b]),
+                                bool(similarity[i, b] >= self.vocabulary.threshold))
+                for i, (text, b) in enumerate(zip(texts, best, strict=True))]
+
+
+def build_vocabulary(captions: Sequence[tuple[str, str]], examples_per_action: int = EXAMPLES_PER_ACTION,
+                     seed: int = 0, threshold: float = DEFAULT_THRESHOLD) -> ActionVocabulary:
+    """A vocabulary from (action, caption) pairs of a training split: up to N distinct captions each.
+
+    Captions are de-duplicated and drawn at random (``seed``) so every wording of an action has a
+    chance; actions are listed in sorted order.
+    """
+    by_action: dict[str, list[str]] = collections.defaultdict(list)
+    for action, caption in captions:
+        text = caption.strip().rstrip(".").strip()
+        if text and text not in by_action[action]:
+            by_action[action].append(text)
+    rng = np.random.default_rng(seed)
+    examples = {}
+    for action in sorted(by_action):
+        texts = by_action[action]
+        keep = sorted(rng.permutation(len(texts))[:examples_per_action].tolist())
+        examples[action] = tuple(texts[i] for i in keep)
+    return ActionVocabulary(examples, threshold)
+
+
+def duration_warnings(texts: Sequence[str], seconds: Sequence[float | None]) -> list[str]:
+    """Warnings for ``#`` durations that look like frame counts (MoMask's ``text#52`` format)."""
+    out = []
+    for text, value in zip(texts, seconds, strict=True):
+        if value is not None and float(value).is_integer() and value >= FRAME_COUNT_SUSPECT_SECONDS:
+            out.append(f"{text!r} is given {value:g} s; durations are in seconds (if {value:g} was meant as "
+                       f"frames at 20 fps, write #{value / 20:g})")
+    return out
