@@ -194,8 +194,14 @@ def test_frames_and_spans_follow_the_durations(pipe) -> None:
         (TEXTS[0], 0, 80), (TEXTS[1], 80, 140), (TEXTS[2], 140, 164)]
     assert motion.chunks == motion.spans and motion.transitions == (80, 140)
     assert motion.seed == 0 and motion.fps == 20 and motion.seconds == pytest.approx(8.2)
-    # Joints are recovered from the concatenated features: the root trajectory runs through.
-    np.testing.assert_allclose(motion.joints, features_to_joints(motion.features), atol=1e-5)
+    # Joints are recovered from the concatenated features (the root trajectory runs through),
+    # projected onto the model's one skeleton, and their planted feet held still.
+    recovered = features_to_joints(motion.features)
+    np.testing.assert_allclose(motion.joints[:, 0], recovered[:, 0], atol=1e-5)
+    from seqmotion.pipeline.foot_lock import lock_feet
+
+    expected = lock_feet(pipe.onto_skeleton(recovered), motion.features)[0]
+    np.testing.assert_allclose(motion.joints, expected, atol=1e-5)
 
 
 def test_segments_are_autoregressive_over_the_texts(pipe, recorder) -> None:

@@ -21,7 +21,7 @@ from seqmotion.errors import SeqmotionError
 log = logging.getLogger("seqmotion")
 
 # Sub-command modules, in the order ``--help`` lists them.
-_COMMAND_MODULES = ("convert", "render", "data", "train", "generate", "evaluate", "experiments", "demo")
+_COMMAND_MODULES = ("convert", "render", "data", "train", "generate", "actions", "evaluate", "experiments", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:

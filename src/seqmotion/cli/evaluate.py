@@ -57,6 +57,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--joint-decoding", action="store_true",
                         help="decode the codes across the boundary as one sequence (seqmotion's default for "
                         "generation; the paper's protocol decodes every segment on its own)")
+    parser.add_argument("--label-seeds", type=int, default=5, metavar="N",
+                        help="on labelled data (the built-in corpus): seeds over which every test sequence is "
+                        "generated whole for the label-following table (default 5; 0 skips it)")
     parser.add_argument("--threads", type=positive_int, default=None, metavar="N", help="CPU threads for torch")
     add_seed(parser)
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.md", help="also write the table here")
@@ -89,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from seqmotion import pretrained
+    from seqmotion.data import load_sequential
+    from seqmotion.evaluation.label_following import evaluate_label_following, pipeline_generator
     from seqmotion.evaluation.protocol import (
         EvaluatorEmbedder,
         ModelPairSource,
@@ -105,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
     from seqmotion.training.datasets import training_normalizer
 
     temperature = check_temperature(args.temperature)  # before the slow loads
+    if args.label_seeds < 0:
+        raise InputError(f"--label-seeds must be >= 0, got {args.label_seeds}")
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     if not args.data.is_dir():
@@ -120,9 +127,14 @@ def run(args: argparse.Namespace) -> int:
                                      mm_times=min(10, args.mm_repeats), seed=args.seed)
     evaluator, normalizer, words = _load_evaluator(args)
     pairs = load_test_pairs(str(args.data), args.split, min_pairs=protocol_config.batch_size)
+    samples = load_sequential(args.data, args.split)
+    # Label following needs the built-in corpus's structured labels; other data skips it.
+    labelled = samples if samples and all(seg.label is not None for s in samples for seg in s.segments) else []
     protocol = Protocol(pairs, EvaluatorEmbedder(evaluator, normalizer, words), training_normalizer(args.data),
                         protocol_config)
     rows = {"Real motions": protocol.evaluate_real()}
+    label_tables: dict[str, str] = {}
+    label_json: dict[str, object] = {}
     for name, folder in folders:
         pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu",
                                                         refined_decoder=not args.no_refined_decoder)
@@ -133,11 +145,25 @@ def run(args: argparse.Namespace) -> int:
         # What differs from the paper's model is part of what was measured: say so in the row's name.
         notes = [f"temperature {temperature:g}"] if temperature != 1.0 else []
         notes += ["refined decoder"] if pipe.refined_decoder else []
-        rows[f"{name} ({', '.join(notes)})" if notes else name] = protocol.evaluate(source.generate)
+        row = f"{name} ({', '.join(notes)})" if notes else name
+        rows[row] = protocol.evaluate(source.generate)
+        if args.label_seeds and labelled:
+            generate = pipeline_generator(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
+                                          temperature=temperature)
+            report = evaluate_label_following(labelled, args.data, generate,
+                                              [args.seed + 1000 * s for s in range(args.label_seeds)])
+            label_tables[row] = report.table()
+            label_json[row] = report.as_dict()
     table = format_table(rows)
+    for row, label_table in label_tables.items():
+        table += (f"\n\nLabel following of {row} (whole test sequences, every labelled attribute; mean ± 95% CI "
+                  f"over {args.label_seeds} seeds):\n\n{label_table}")
     print(table)
     if args.out is not None:
         write_text(args.out, table + "\n")
     if args.json is not None:
-        write_text(args.json, json.dumps({name: estimates_to_json(row) for name, row in rows.items()}, indent=2))
+        report_json = {name: estimates_to_json(row) for name, row in rows.items()}
+        if label_json:
+            report_json["label_following"] = label_json
+        write_text(args.json, json.dumps(report_json, indent=2))
     return 0

@@ -35,6 +35,7 @@ import json
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -46,6 +47,9 @@ from seqmotion.evaluation.context import STATE_WINDOW, acting_side, classify_sta
 from seqmotion.evaluation.metrics import Estimate, confidence_interval
 from seqmotion.representation import features_to_joints
 from seqmotion.synth.grammar import test_only_template_ids
+
+if TYPE_CHECKING:
+    from seqmotion.pipeline import SequentialMotionPipeline
 from seqmotion.synth.labels import BodyState, Category, Direction, Reference, SegmentLabel, Side
 
 _J = sk.JOINT_INDEX
@@ -470,6 +474,21 @@ class LabelFollowingReport:
 
 
 GenerateFn = Callable[[SequentialSample, int], tuple[np.ndarray, list[int]]]
+
+
+def pipeline_generator(pipeline: SequentialMotionPipeline, **options: object) -> GenerateFn:
+    """A :data:`GenerateFn` that gives ``pipeline`` each sample's real texts and durations.
+
+    ``options`` are the pipeline's generation options (slerp, joint_decoding, temperature,
+    resolve_references); the pipeline validates them.
+    """
+    def generate(sample: SequentialSample, seed: int) -> tuple[np.ndarray, list[int]]:
+        texts = [segment.caption.text for segment in sample.segments]
+        seconds = [segment.length / pipeline.fps for segment in sample.segments]
+        motion = pipeline(texts, seconds, seed=seed, **options)
+        return motion.joints, [span.start for span in motion.spans]
+
+    return generate
 
 
 def evaluate_label_following(samples: Sequence[SequentialSample], data_root: str | os.PathLike[str] | None,

@@ -38,7 +38,7 @@ from seqmotion.cli.options import add_refined_decoder, add_resolve_references, a
 from seqmotion.data import SequentialSample, load_sequential
 from seqmotion.errors import InputError, SeqmotionError
 from seqmotion.evaluation.context import ContextResult, check_sequence
-from seqmotion.evaluation.label_following import evaluate_label_following, sample_labels
+from seqmotion.evaluation.label_following import evaluate_label_following, pipeline_generator, sample_labels
 from seqmotion.evaluation.transitions import transition_fluency
 from seqmotion.model import check_temperature
 from seqmotion.pipeline.pipeline import DEFAULT_TEMPERATURE, SequentialMotionPipeline
@@ -106,16 +106,10 @@ def evaluate_quality(pipeline: SequentialMotionPipeline, samples: Sequence[Seque
                             resolve_references) if spread_samples else float("nan"))
     label_following = None
     if label_seeds:
-        def generate(sample: SequentialSample, seed_: int) -> tuple[np.ndarray, list[int]]:
-            texts = [segment.caption.text for segment in sample.segments]
-            seconds = [segment.length / pipeline.fps for segment in sample.segments]
-            motion = pipeline(texts, seconds, seed=seed_, joint_decoding=joint_decoding, slerp=slerp,
-                              temperature=temperature, resolve_references=resolve_references)
-            return motion.joints, [span.start for span in motion.spans]
-
-        # Seed s of sequence i is seed + s * 1000 + i, so seed 0 repeats the motions above.
-        report = evaluate_label_following(samples, data_root, generate,
-                                          [seed + 1000 * s for s in range(label_seeds)])
+        generate = pipeline_generator(pipeline, joint_decoding=joint_decoding, slerp=slerp, temperature=temperature,
+                                      resolve_references=resolve_references)
+        # Seed s of sequence i is seed + 1000 s + i, so the first seed repeats the motions above.
+        report = evaluate_label_following(samples, data_root, generate, [seed + 1000 * s for s in range(label_seeds)])
         label_following = report.as_dict()
     return {
         "sequences": len(samples),

@@ -45,7 +45,7 @@ from torch import nn
 
 from seqmotion import pretrained, skeleton
 from seqmotion.errors import CheckpointError, InputError
-from seqmotion.export.ik import fit_rest_offsets, project_to_skeleton
+from seqmotion.export.ik import fit_rest_offsets, project_to_skeleton, tpose_offsets
 from seqmotion.model import (
     PRESET_NAMES,
     LengthEstimator,
@@ -55,6 +55,7 @@ from seqmotion.model import (
     sample_num_snippets,
 )
 from seqmotion.model.text import CLIP_DEFAULT_SOURCE, FrozenTextFeatureCache, build_text_feature_cache
+from seqmotion.pipeline.foot_lock import lock_feet
 from seqmotion.pipeline.motion_sequence import MotionSequence
 from seqmotion.pipeline.references import resolve_side_reference
 from seqmotion.pipeline.script import (
@@ -330,7 +331,7 @@ class SequentialMotionPipeline:
 
     def __init__(self, model: SequentialMotionGenerator, normalizer: Normalizer,
                  length_estimator: LengthEstimator | None = None, refined_decoder: bool = False,
-                 vocabulary: ActionVocabulary | None = None) -> None:
+                 vocabulary: ActionVocabulary | None = None, foot_lock: bool = True) -> None:
         if model.text_features is None:
             raise InputError("the generator has no text features attached (attach_text_features)")
         self.model = model.eval()
@@ -343,6 +344,8 @@ class SequentialMotionPipeline:
         self.fps = skeleton.FPS
         # The one rigid skeleton every output of this model is projected onto (module docstring).
         self.rest_offsets = rest_offsets_of(normalizer)
+        # Hold planted feet still using the predicted foot contacts (pipeline.foot_lock).
+        self.foot_lock = bool(foot_lock)
         # The unknown-text check (pipeline.vocabulary) is calibrated on MiniLM sentence features,
         # so it runs only for models whose global text encoder is that MiniLM.
         self.vocabulary = vocabulary
@@ -357,12 +360,13 @@ class SequentialMotionPipeline:
                         quantize: Quantization | None = None, text_features: FrozenTextFeatureCache | None = None,
                         clip_source: str | os.PathLike[str] = CLIP_DEFAULT_SOURCE,
                         glove_dir: str | os.PathLike[str] | None = None,
-                        refined_decoder: bool = True) -> SequentialMotionPipeline:
+                        refined_decoder: bool = True, foot_lock: bool = True) -> SequentialMotionPipeline:
         """Load a model folder (``"default"``: the shipped model; see :mod:`seqmotion.pretrained`).
 
         A folder with a refined decoder (``seqmotion train decoder``; the shipped model has one)
         decodes with it; ``refined_decoder=False`` keeps the generator stage's own decoder, the
-        paper's model (docs/training.md measures both).
+        paper's model (docs/training.md measures both). ``foot_lock=False`` leaves planted feet
+        as generated instead of holding them still (:mod:`seqmotion.pipeline.foot_lock`).
 
         ``device`` is ``"auto"`` (CUDA if available), ``"cpu"`` or ``"cuda[:i]"``.
         ``quantize="int8"`` applies int8 dynamic quantisation (CPU only); ``"bf16"`` runs
@@ -403,7 +407,7 @@ class SequentialMotionPipeline:
         log.info("loaded %s (%s preset sizes, mode %s) on %s%s in %.1f s", folder, _preset_name(config), config.mode,
                  target, f" with {quantize} weights" if quantize else "", time.perf_counter() - started)
         return cls(generator, normalizer, estimator, refined_decoder=refined is not None,
-                   vocabulary=ActionVocabulary.load(folder))
+                   vocabulary=ActionVocabulary.load(folder), foot_lock=foot_lock)
 
     # Generation ----------------------------------------------------------------------------
 
@@ -447,6 +451,8 @@ class SequentialMotionPipeline:
         per_sample = [[segments[a:b] for a, b in itertools.pairwise(bounds)] for segments in stream.segments]
         features = [np.concatenate(segments).astype(np.float32) for segments in stream.segments]
         joints = [self.onto_skeleton(j) for j in recover_joints(features)]
+        if self.foot_lock:
+            joints = [lock_feet(j, f)[0].astype(np.float32) for j, f in zip(joints, features, strict=True)]
         warnings = self.text_warnings([item.text for item in items], [item.seconds for item in items])
         motions = [self._assemble(items, segments, f, j, stream, b, warnings)
                    for b, (segments, f, j) in enumerate(zip(per_sample, features, joints, strict=True))]
@@ -493,7 +499,12 @@ class SequentialMotionPipeline:
 
     def onto_skeleton(self, joints: np.ndarray) -> np.ndarray:
         """Recovered joints (T, 22, 3) projected onto this model's rigid skeleton, float32."""
-        return project_to_skeleton(np.asarray(joints, dtype=np.float64), self.rest_offsets).astype(np.float32)
+        try:
+            return project_to_skeleton(np.asarray(joints, dtype=np.float64), self.rest_offsets).astype(np.float32)
+        except InputError:
+            # Coincident joints (an untrained network) leave a bone without a direction.
+            log.warning("generated joints have zero-length bones; returned without the skeleton projection")
+            return np.asarray(joints, dtype=np.float32)
 
     def _assemble(self, items: Sequence[ScriptItem], segments_per_text: list[list[np.ndarray]], features: np.ndarray,
                   joints: np.ndarray, stream: GenerationStream, sample: int,
@@ -518,7 +529,13 @@ class SequentialMotionPipeline:
 def rest_offsets_of(normalizer: Normalizer) -> np.ndarray:
     """Rest offsets (22, 3) of the skeleton fitted to the dataset's mean pose (the normaliser's mean)."""
     mean_pose = features_to_joints(np.asarray(normalizer.mean, dtype=np.float64)[None], method="ric")
-    return fit_rest_offsets(mean_pose)
+    try:
+        return fit_rest_offsets(mean_pose)
+    except InputError:
+        # A mean pose with coincident joints (a normaliser that is not a dataset's statistics)
+        # has no branch geometry to fit: use the T-pose's.
+        log.debug("the normaliser's mean pose is degenerate; projecting onto the T-pose skeleton")
+        return tpose_offsets()
 
 
 def recover_joints(features: Sequence[np.ndarray]) -> list[np.ndarray]:

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from seqmotion.errors import InputError
+from seqmotion.pipeline.foot_lock import FootLockState, lock_feet
 from seqmotion.pipeline.motion_sequence import MotionSequence
 from seqmotion.pipeline.pipeline import DEFAULT_TEMPERATURE
 from seqmotion.pipeline.script import ScriptItem, plan_segments
@@ -97,6 +98,7 @@ class GenerationSession:
     def _clear(self) -> None:
         self._pieces: list[MotionSequence] = []
         self._warnings: list[str] = []
+        self._feet: FootLockState | None = None  # planted feet carried from piece to piece
         self._root: RootState | None = None
         self._spans: list[SegmentSpan] = []  # every text, in whole-motion frames
         self._chunks: list[SegmentSpan] = []  # every model segment, in whole-motion frames
@@ -165,6 +167,11 @@ class GenerationSession:
         end_frame = start_frame + len(features)
         # Projected after the root bookkeeping: the projection keeps the pelvis where it is.
         joints = self.pipeline.onto_skeleton(joints)
+        if self.pipeline.foot_lock:
+            joints, feet = lock_feet(joints, features, self._feet)
+            joints = joints.astype(np.float32)
+            if advance:
+                self._feet = feet
         return MotionSequence(
             features=features, joints=joints, spans=_clip(self._spans, start_frame, end_frame),
             chunks=_clip(self._chunks, start_frame, end_frame), fps=self.pipeline.fps, seed=self.seed,

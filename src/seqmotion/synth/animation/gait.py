@@ -278,6 +278,8 @@ def _travel(cue: Cue, gait: Gait, backward: bool, distance: float | None,
     if distance is None:
         start, end = _active_window(cue, None)
         distance = speed * (end - start - interval) / FPS
+    elif cue.spans_segments:
+        start, end = _active_window(cue, None)
     else:
         # Travel at the gait's speed; hurry (up to 1.6x) when the segment is too short.
         start, end = _active_window(cue, distance / speed + interval / FPS)
@@ -373,7 +375,8 @@ def perform_sideways(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
     speed = _speed_of(cue, gait)
     interval = FPS / (gait.cadence * cue.tempo)
     distance = cue.label.distance_m
-    start, end = _active_window(cue, None if distance is None else distance / speed + interval / FPS)
+    needed = None if distance is None or cue.spans_segments else distance / speed + interval / FPS
+    start, end = _active_window(cue, needed)
     if distance is None:
         distance = speed * (end - start - interval) / FPS
     sign = 1.0 if direction is Direction.LEFT else -1.0

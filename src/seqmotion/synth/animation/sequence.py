@@ -119,7 +119,8 @@ def animate_sequence(labels: Sequence[SegmentLabel], rng: np.random.Generator, s
             walker.advance(prelude)
             tracks.append(prelude)
             lengths[0] -= lead
-        cue = Cue(head.family, _joined(labels, run), sum(lengths), stance, style, walker.goal_for(head))
+        cue = Cue(head.family, _joined(labels, run), sum(lengths), stance, style, walker.goal_for(head),
+                  spans_segments=len(run) > 1)
         walker.remember(head)
         action = PERFORMERS[head.family](cue, rng)
         # A run performed as one is cut back into its segments; each piece carries on the last.
@@ -143,8 +144,11 @@ def _runs(labels: Sequence[SegmentLabel]) -> list[list[int]]:
     runs: list[list[int]] = []
     for k, label in enumerate(labels):
         previous = labels[k - 1] if k else None
+        # A walk back stops at its goal (its distance is the goal's, not its label's), so what
+        # keeps going after it is performed on its own; joined, it stood still at the goal.
         continues = (previous is not None and label.reference is Reference.KEEP_GOING and label.prelude is None
-                     and label.family == previous.family and label.spec.moves_root)
+                     and label.family == previous.family and label.spec.moves_root
+                     and labels[runs[-1][0]].reference is not Reference.WALK_BACK)
         if continues:
             runs[-1].append(k)
         else:

@@ -129,6 +129,9 @@ class Cue:
     start: Stance  # where the body is at the first frame
     style: Style
     goal: np.ndarray | None = None  # (x, z) to walk to, in segment-local coordinates
+    # The cue spans several segments ("keep going"): spread the travel over all its frames instead
+    # of arriving early and standing through the later segments.
+    spans_segments: bool = False
 
     @property
     def tempo(self) -> float:

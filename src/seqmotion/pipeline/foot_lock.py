@@ -1,0 +1,120 @@
+"""Planted feet stay planted: remove foot skating using the model's own foot-contact channels.
+
+The 263-d features end with four foot contacts (left heel, left toe, right heel, right toe;
+HumanML3D's velocity-and-height labels, predicted by the network like every other feature). A
+foot whose heel or toe contact is on is *planted*; while planted its horizontal position should
+not change, but generated motion lets it slide. :func:`lock_feet` holds each planted foot where
+it was at the first planted frame, fades the correction out over ``blend`` frames after it
+lifts, and re-solves the leg with two-bone IK (hip fixed, knee in the plane the generated knee
+chose), so bone lengths stay exactly what they were. It only looks back, so a streaming session
+locks piece by piece with the same result. Heights are left as generated: the contacts say when
+a foot is down, not where the floor is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from seqmotion import skeleton as sk
+from seqmotion.errors import InputError
+from seqmotion.representation import layout
+
+_J = sk.JOINT_INDEX
+# (hip, knee, ankle, toe) per side, and the side's two contact channels in layout.CONTACTS.
+_LEGS = {"left": (_J["left_hip"], _J["left_knee"], _J["left_ankle"], _J["left_foot"], (0, 1)),
+         "right": (_J["right_hip"], _J["right_knee"], _J["right_ankle"], _J["right_foot"], (2, 3))}
+CONTACT_THRESHOLD = 0.5
+DEFAULT_BLEND_FRAMES = 3
+
+
+def _two_bone(hip: np.ndarray, knee: np.ndarray, target: np.ndarray, thigh: float, shin: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Knee and ankle (T, 3) reaching ``target`` from ``hip`` with the given bone lengths.
+
+    The knee stays on the side of the hip-target line where the original ``knee`` was; a target
+    out of reach is approached as far as the leg goes.
+    """
+    reach = target - hip
+    distance = np.linalg.norm(reach, axis=-1, keepdims=True)
+    axis = reach / np.maximum(distance, 1e-9)
+    distance = np.clip(distance, abs(thigh - shin) + 1e-6, thigh + shin - 1e-6)
+    along = (thigh**2 - shin**2 + distance**2) / (2.0 * distance)
+    height = np.sqrt(np.maximum(thigh**2 - along**2, 0.0))
+    pole = knee - hip
+    pole = pole - np.sum(pole * axis, axis=-1, keepdims=True) * axis
+    pole_norm = np.linalg.norm(pole, axis=-1, keepdims=True)
+    # A straight leg has no pole: bend forward of the body (+Z of the heading is unknown here),
+    # which the original knee direction already approximates closely enough for a tiny bend.
+    fallback = np.cross(axis, np.array([1.0, 0.0, 0.0]))
+    pole = np.where(pole_norm > 1e-6, pole / np.maximum(pole_norm, 1e-9), fallback)
+    new_knee = hip + along * axis + height * pole
+    return new_knee, hip + distance * axis
+
+
+@dataclasses.dataclass(frozen=True)
+class FootLockState:
+    """Where each foot is held, carried from one piece of a streamed motion to the next.
+
+    Per side (left, right): the held horizontal toe position (None when the foot is free) and
+    the correction still fading out after the foot lifted, with its remaining frames.
+    """
+
+    anchors: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
+    fading: tuple[np.ndarray, np.ndarray] = (np.zeros(2), np.zeros(2))
+    fade_left: tuple[int, int] = (0, 0)
+
+
+def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | None = None,
+              blend: int = DEFAULT_BLEND_FRAMES) -> tuple[np.ndarray, FootLockState]:
+    """Joints (T, 22, 3) with planted feet held still (a new array), and the state after the last frame.
+
+    ``features`` (T, 263) give the contacts. The correction is causal: a foot is held where it
+    is shown at the first planted frame, and when it lifts, the correction fades out over
+    ``blend`` frames. Passing the returned state with the next piece of a streamed motion gives
+    the same joints as locking the whole motion at once.
+    """
+    joints = np.asarray(joints, dtype=np.float64)
+    features = np.asarray(features)
+    if joints.ndim != 3 or joints.shape[1:] != (sk.NUM_JOINTS, 3):
+        raise InputError(f"joints must be (T, {sk.NUM_JOINTS}, 3), got {joints.shape}")
+    if features.ndim != 2 or features.shape != (len(joints), layout.NUM_FEATURES):
+        raise InputError(f"features must be ({len(joints)}, {layout.NUM_FEATURES}), got {features.shape}")
+    if isinstance(blend, bool) or not isinstance(blend, int) or blend < 0:
+        raise InputError(f"blend must be a whole number of frames >= 0, got {blend!r}")
+    state = state or FootLockState()
+    contacts = features[:, layout.CONTACTS] > CONTACT_THRESHOLD
+    out = joints.copy()
+    anchors, fading, fade_left = list(state.anchors), list(state.fading), list(state.fade_left)
+    for side, (hip, knee, ankle, toe, channels) in enumerate(_LEGS.values()):
+        planted = contacts[:, channels[0]] | contacts[:, channels[1]]
+        toe_xz = joints[:, toe][:, [0, 2]]
+        offset = np.zeros((len(joints), 2))
+        for t in range(len(joints)):
+            if planted[t]:
+                if anchors[side] is None:
+                    # Held where it is shown now, including a correction still fading: no jump.
+                    shown = toe_xz[t] + (fading[side] * fade_left[side] / (blend + 1) if fade_left[side] else 0.0)
+                    anchors[side] = np.array(shown, dtype=np.float64)
+                    fade_left[side] = 0
+                offset[t] = anchors[side] - toe_xz[t]
+                continue
+            if anchors[side] is not None:
+                fading[side] = anchors[side] - toe_xz[t - 1] if t else fading[side]
+                fade_left[side] = blend
+                anchors[side] = None
+            if fade_left[side]:
+                offset[t] = fading[side] * fade_left[side] / (blend + 1)
+                fade_left[side] -= 1
+        if not offset.any():
+            continue
+        shift = np.zeros((len(joints), 3))
+        shift[:, [0, 2]] = offset
+        thigh = float(np.linalg.norm(joints[0, knee] - joints[0, hip]))
+        shin = float(np.linalg.norm(joints[0, ankle] - joints[0, knee]))
+        new_knee, new_ankle = _two_bone(joints[:, hip], joints[:, knee], joints[:, ankle] + shift, thigh, shin)
+        out[:, knee] = new_knee
+        out[:, toe] = new_ankle + (joints[:, toe] - joints[:, ankle])
+        out[:, ankle] = new_ankle
+    return out, FootLockState(tuple(anchors), tuple(fading), tuple(fade_left))  # type: ignore[arg-type]
