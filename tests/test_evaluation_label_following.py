@@ -75,7 +75,7 @@ def test_mirrored_motion_fails_side_and_direction(real_sequences):
             checks = check_segment(segment, label)
             mirrored = (segment * np.array([-1.0, 1.0, 1.0]))[:, list(sk.MIRROR_PERMUTATION)]
             flipped = check_segment(mirrored, label)
-            if "side" in checks and checks["side"]:
+            if checks.get("side"):
                 sided += 1
                 assert not flipped["side"], label
             lateral = label.direction in (Direction.LEFT, Direction.RIGHT)

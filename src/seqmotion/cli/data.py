@@ -53,8 +53,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     vocabulary.add_argument("corpus", type=Path, metavar="DIR", help="labelled corpus folder (written by 'data synth')")
     vocabulary.add_argument("--model", type=Path, required=True, metavar="MODEL", help="model folder to write into")
-    vocabulary.add_argument("--per-action", type=positive_int, default=40, metavar="N",
-                            help="example captions per action (default 40)")
+    vocabulary.add_argument("--per-action", type=positive_int, default=100, metavar="N",
+                            help="example captions per action (default 100)")
     add_seed(vocabulary)
     parser.set_defaults(func=run)
 
@@ -62,6 +62,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _write_vocabulary(args: argparse.Namespace) -> int:
     from seqmotion.data import load_sequential
     from seqmotion.errors import InputError
+    from seqmotion.model.text import MiniLMEncoder
     from seqmotion.pipeline.vocabulary import build_vocabulary
 
     if not args.model.is_dir():
@@ -74,7 +75,10 @@ def _write_vocabulary(args: argparse.Namespace) -> int:
                                  "needs the built-in corpus")
             action = segment.label.get("reference") or segment.label["family"]
             captions.append((str(action), segment.caption.text))
+    encoder = MiniLMEncoder()
     vocabulary = build_vocabulary(captions, examples_per_action=args.per_action, seed=args.seed)
+    vocabulary = vocabulary.with_embeddings(lambda texts: encoder.encode_sentences(list(texts)).numpy(),
+                                            MiniLMEncoder.identifier)
     path = vocabulary.save(args.model)
     print(f"{path}: {len(vocabulary.actions)} actions, {sum(map(len, vocabulary.examples.values()))} examples")
     return 0

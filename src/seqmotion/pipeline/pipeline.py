@@ -54,7 +54,7 @@ from seqmotion.model import (
     check_temperature,
     sample_num_snippets,
 )
-from seqmotion.model.text import CLIP_DEFAULT_SOURCE, FrozenTextFeatureCache, build_text_feature_cache
+from seqmotion.model.text import CLIP_DEFAULT_SOURCE, FrozenTextFeatureCache, MiniLMEncoder, build_text_feature_cache
 from seqmotion.pipeline.foot_lock import lock_feet
 from seqmotion.pipeline.motion_sequence import MotionSequence
 from seqmotion.pipeline.references import resolve_side_reference
@@ -353,7 +353,7 @@ class SequentialMotionPipeline:
         if vocabulary is not None and self.config.global_text_encoder == "minilm":
             features = model.text_features
             self._vocabulary_checker = VocabularyChecker(
-                vocabulary, lambda texts: features.sentence_features(texts).numpy())
+                vocabulary, lambda texts: features.sentence_features(texts).numpy(), encoder=MiniLMEncoder.identifier)
 
     @classmethod
     def from_pretrained(cls, model: str | os.PathLike[str] = pretrained.DEFAULT_NAME, device: str = "auto",

@@ -7,9 +7,12 @@ referential texts: "now with the other hand", "do it again", ...), and nothing e
 captions from the training split. A text is *known* when its sentence embedding (the bundled
 MiniLM, the model's own global text encoder) has cosine similarity at least ``threshold`` with
 some example; otherwise the pipeline puts a warning on the result naming the nearest action.
+The examples' embeddings are stored beside them (``vocabulary.safetensors``, float16), so the
+check costs one sentence embedding per text.
 
-The threshold is calibrated on a labelled list of in- and out-of-vocabulary texts
-(``benchmarks/vocabulary_texts.tsv``; precision and recall in ``docs/generation.md``).
+The threshold was chosen on the corpus's test captions (which should not be flagged) and a
+labelled list of texts the corpus has no action for (``benchmarks/vocabulary_texts.tsv``);
+``docs/generation.md`` has the measured false-warning rate and recall.
 """
 
 from __future__ import annotations
@@ -23,16 +26,20 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
 
 from seqmotion.errors import DataFormatError, InputError
-from seqmotion.fileio import write_text
+from seqmotion.fileio import atomic_path, write_text
 
 VOCABULARY_FILE = "vocabulary.json"
+EMBEDDINGS_FILE = "vocabulary.safetensors"
 VOCABULARY_VERSION = 1
 # Cosine similarity to the nearest training example below which a text counts as unknown.
-DEFAULT_THRESHOLD = 0.6
-# Example captions kept per action (more examples: better recall, slower check).
-EXAMPLES_PER_ACTION = 40
+DEFAULT_THRESHOLD = 0.575
+# Example captions kept per action: more examples flag fewer valid paraphrases.
+EXAMPLES_PER_ACTION = 100
 # A '#' duration this long (in seconds), written as a whole number, is more likely a frame count.
 FRAME_COUNT_SUSPECT_SECONDS = 20
 
@@ -64,10 +71,16 @@ class ActionVocabulary:
 
     examples: dict[str, tuple[str, ...]]
     threshold: float = DEFAULT_THRESHOLD
+    # Unit embeddings (N, D) of every example in order, and the encoder that made them.
+    embeddings: np.ndarray | None = dataclasses.field(default=None, compare=False, repr=False)
+    encoder: str | None = None
 
     def __post_init__(self) -> None:
         if not self.examples or any(not texts for texts in self.examples.values()):
             raise InputError("a vocabulary needs at least one example for every action")
+        count = sum(len(texts) for texts in self.examples.values())
+        if self.embeddings is not None and (self.embeddings.ndim != 2 or len(self.embeddings) != count):
+            raise InputError(f"vocabulary embeddings must be ({count}, D), got {self.embeddings.shape}")
         if not (isinstance(self.threshold, int | float) and math.isfinite(self.threshold)
                 and -1.0 <= self.threshold <= 1.0):
             raise InputError(f"vocabulary threshold must be a number in [-1, 1], got {self.threshold!r}")
@@ -76,11 +89,23 @@ class ActionVocabulary:
     def actions(self) -> tuple[str, ...]:
         return tuple(self.examples)
 
+    @property
+    def texts(self) -> list[str]:
+        """Every example, in the order of ``embeddings``."""
+        return [text for texts in self.examples.values() for text in texts]
+
+    def with_embeddings(self, embed: SentenceEmbedder, encoder: str) -> ActionVocabulary:
+        """This vocabulary with its examples embedded by ``embed`` (named ``encoder``)."""
+        return dataclasses.replace(self, embeddings=_unit(embed(self.texts)), encoder=encoder)
+
     def save(self, folder: str | os.PathLike[str]) -> Path:
         path = Path(folder) / VOCABULARY_FILE
-        data = {"version": VOCABULARY_VERSION, "threshold": self.threshold,
+        data = {"version": VOCABULARY_VERSION, "threshold": self.threshold, "encoder": self.encoder,
                 "examples": {action: list(texts) for action, texts in self.examples.items()}}
-        write_text(path, json.dumps(data, indent=1) + "\n")
+        if self.embeddings is not None:
+            save_tensors(Path(folder) / EMBEDDINGS_FILE,
+                         {"embeddings": torch.from_numpy(self.embeddings.astype(np.float16))})
+        write_text(path, json.dumps(data, indent=1) + "\n")  # last: a reader sees both files or neither
         return path
 
     @classmethod
@@ -99,37 +124,69 @@ class ActionVocabulary:
         if not isinstance(examples, dict) or not all(
                 isinstance(v, list) and all(isinstance(t, str) for t in v) for v in examples.values()):
             raise DataFormatError(f"{path}: 'examples' must map action names to lists of texts")
+        embeddings = None
+        tensor_path = Path(folder) / EMBEDDINGS_FILE
+        if tensor_path.is_file():
+            embeddings = load_tensors(tensor_path).get("embeddings")
+            if embeddings is None:
+                raise DataFormatError(f"{tensor_path} has no 'embeddings' tensor")
+            embeddings = embeddings.to(torch.float32).numpy()
+        encoder = data.get("encoder")
         try:
-            return cls({str(k): tuple(v) for k, v in examples.items()}, float(data.get("threshold", DEFAULT_THRESHOLD)))
+            return cls({str(k): tuple(v) for k, v in examples.items()}, float(data.get("threshold", DEFAULT_THRESHOLD)),
+                       embeddings, None if encoder is None else str(encoder))
         except (InputError, TypeError, ValueError) as exc:
             raise DataFormatError(f"{path}: {exc}") from None
 
 
-class VocabularyChecker:
-    """Matches texts against a vocabulary with a sentence embedder (embeddings computed once)."""
+def _unit(vectors: np.ndarray) -> np.ndarray:
+    vectors = np.asarray(vectors, dtype=np.float64)
+    return vectors / np.maximum(np.linalg.norm(vectors, axis=-1, keepdims=True), 1e-12)
 
-    def __init__(self, vocabulary: ActionVocabulary, embed: SentenceEmbedder) -> None:
+
+class VocabularyChecker:
+    """Matches texts against a vocabulary with a sentence embedder.
+
+    The examples' stored embeddings are used when they come from ``encoder`` (the embedder's
+    name); otherwise the examples are embedded on first use.
+    """
+
+    def __init__(self, vocabulary: ActionVocabulary, embed: SentenceEmbedder, encoder: str | None = None) -> None:
         self.vocabulary = vocabulary
         self._embed = embed
-        self._texts = [text for texts in vocabulary.examples.values() for text in texts]
+        self._texts = vocabulary.texts
         self._actions = [action for action, texts in vocabulary.examples.items() for _ in texts]
-        self._matrix: np.ndarray | None = None
-
-    def _unit(self, texts: Sequence[str]) -> np.ndarray:
-        vectors = np.asarray(self._embed(list(texts)), dtype=np.float64)
-        return vectors / np.maximum(np.linalg.norm(vectors, axis=-1, keepdims=True), 1e-12)
+        stored = vocabulary.embeddings is not None and encoder is not None and vocabulary.encoder == encoder
+        self._matrix: np.ndarray | None = _unit(vocabulary.embeddings) if stored else None
 
     def match(self, texts: Sequence[str]) -> list[VocabularyMatch]:
         """The nearest example (and its action) of every text, and whether the text is known."""
         if not texts:
             return []
         if self._matrix is None:
-            self._matrix = self._unit(self._texts)
-        similarity = self._unit(texts) @ self._matrix.T
+            self._matrix = _unit(self._embed(self._texts))
+        similarity = _unit(self._embed([normalize_text(t) or t for t in texts])) @ self._matrix.T
         best = similarity.argmax(axis=1)
         return [VocabularyMatch(text, self._actions[b], self._texts[b], float(similarity[i, b]),
                                 bool(similarity[i, b] >= self.vocabulary.threshold))
                 for i, (text, b) in enumerate(zip(texts, best, strict=True))]
+
+
+def save_tensors(path: Path, tensors: dict[str, torch.Tensor]) -> None:
+    with atomic_path(path) as tmp:
+        save_file(tensors, str(tmp))
+
+
+def load_tensors(path: Path) -> dict[str, torch.Tensor]:
+    try:
+        return load_file(str(path))
+    except (SafetensorError, OSError) as exc:
+        raise DataFormatError(f"unreadable {path}: {exc}") from None
+
+
+def normalize_text(text: str) -> str:
+    """The form texts are compared in: trimmed, without a final full stop (captions end with one, prompts often not)."""
+    return text.strip().rstrip(".").strip()
 
 
 def build_vocabulary(captions: Sequence[tuple[str, str]], examples_per_action: int = EXAMPLES_PER_ACTION,
@@ -141,7 +198,7 @@ def build_vocabulary(captions: Sequence[tuple[str, str]], examples_per_action: i
     """
     by_action: dict[str, list[str]] = collections.defaultdict(list)
     for action, caption in captions:
-        text = caption.strip().rstrip(".").strip()
+        text = normalize_text(caption)
         if text and text not in by_action[action]:
             by_action[action].append(text)
     rng = np.random.default_rng(seed)
