@@ -173,16 +173,21 @@ def test_evaluate_command_writes_table_and_json(corpus: Path, evaluator_dir: Pat
     out, js = tmp_path / "table.md", tmp_path / "rows.json"
     code = main(["evaluate", "--checkpoint", str(tiny_model), "--data", str(corpus), "--split", "train",
                  "--evaluator", str(evaluator_dir), "--baseline", f"Again={tiny_model}", "--replications", "2",
-                 "--mm-repeats", "2", "--out", str(out), "--json", str(js)])
+                 "--mm-repeats", "2", "--label-seeds", "2", "--out", str(out), "--json", str(js)])
     assert code == 0
     printed = capsys.readouterr().out
     assert "| Real motions |" in printed and "| Ours |" in printed and "| Again |" in printed
     assert out.read_text().strip() == printed.strip()
     rows = json.loads(js.read_text())
-    assert set(rows) == {"Real motions", "Ours", "Again"}
+    assert set(rows) == {"Real motions", "Ours", "Again", "label_following"}
     assert rows["Ours"]["fid"]["replications"] == 2
     # Same model, same seeds: identical rows.
     assert rows["Ours"] == rows["Again"]
+    # The corpus is labelled: every model row gets a label-following table over the seeds.
+    assert "Label following of Ours" in printed and "| overall |" in printed
+    following = rows["label_following"]["Ours"]
+    assert following["seeds"] == 2 and following["real"]["overall"] >= 0.98
+    assert following == rows["label_following"]["Again"]
 
 
 @pytest.mark.parametrize(("extra", "message"), [

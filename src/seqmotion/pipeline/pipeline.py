@@ -349,6 +349,7 @@ class SequentialMotionPipeline:
         # The unknown-text check (pipeline.vocabulary) is calibrated on MiniLM sentence features,
         # so it runs only for models whose global text encoder is that MiniLM.
         self.vocabulary = vocabulary
+        self._logged_warnings: set[str] = set()
         self._vocabulary_checker = None
         if vocabulary is not None and self.config.global_text_encoder == "minilm":
             features = model.text_features
@@ -487,14 +488,16 @@ class SequentialMotionPipeline:
         return sample_num_snippets(logits.expand(batch, -1), min_snippets=MIN_SNIPPETS, generator=generator).cpu()
 
     def text_warnings(self, texts: Sequence[str], seconds: Sequence[float | None]) -> tuple[str, ...]:
-        """Warnings about the script, each also logged: unknown texts (see :mod:`.vocabulary`) and
-        ``#`` durations that look like frame counts."""
+        """Warnings about the script: unknown texts (see :mod:`.vocabulary`) and ``#`` durations
+        that look like frame counts. Each distinct warning is also logged, once per pipeline."""
         warnings = duration_warnings(texts, seconds)
         if self._vocabulary_checker is not None:
             unique = list(dict.fromkeys(texts))
             warnings += [w for m in self._vocabulary_checker.match(unique) if (w := m.warning()) is not None]
         for warning in warnings:
-            log.warning("%s", warning)
+            if warning not in self._logged_warnings:  # the result carries every one; the log says each once
+                self._logged_warnings.add(warning)
+                log.warning("%s", warning)
         return tuple(warnings)
 
     def onto_skeleton(self, joints: np.ndarray) -> np.ndarray:
