@@ -44,6 +44,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     preview.add_argument("--num", type=positive_int, default=3, help="number of sequences (default 3)")
     add_seed(preview)
     add_output(preview, required=False, help_text="folder for the drawings (default: DIR/preview)")
+    mocap = actions.add_parser(
+        "import-bvh",
+        help="import BVH motion capture as a HumanML3D-layout training set",
+        description="Retarget every BVH file (named, or found in the named folders) onto the SMPL 22 joints at "
+        "20 fps and write a HumanML3D-layout folder: new_joints/, new_joint_vecs/, texts/ (captions from the "
+        "file names), train/val/test splits and Mean/Std of the train clips.",
+    )
+    mocap.add_argument("inputs", nargs="+", metavar="FILE_OR_DIR", help="BVH files or folders of them")
+    add_output(mocap, help_text="new folder to write the training set into")
+    mocap.add_argument("--labels-from-filename", default=None, metavar="PATTERN",
+                       help="regular expression with named groups matched against each file name (without "
+                       "extension), or 'bandai' for dataset-<n>_<content>_<style>_<take>")
+    mocap.add_argument("--text", default="a person {action} in {a_style} way", metavar="TEMPLATE",
+                       help="caption template over the pattern's groups; {action} is the content as a verb phrase, "
+                       "{a_style} the style with its article (default: 'a person {action} in {a_style} way')")
+    mocap.add_argument("--joint-map", type=Path, default=None, metavar="FILE",
+                       help="JSON map SMPL joint -> source joint for skeletons the built-in maps do not cover")
+    add_seed(mocap)
+
     vocabulary = actions.add_parser(
         "vocabulary",
         help="write a model folder's list of actions and example phrasings (the unknown-text check)",
@@ -84,9 +103,23 @@ def _write_vocabulary(args: argparse.Namespace) -> int:
     return 0
 
 
+def _import_bvh(args: argparse.Namespace) -> int:
+    from seqmotion.data.bvh_import import JointMap
+    from seqmotion.data.mocap_import import import_bvh_folder
+
+    joint_map = None if args.joint_map is None else JointMap.from_file(args.joint_map)
+    report = import_bvh_folder(args.inputs, args.out, labels_pattern=args.labels_from_filename, text=args.text,
+                               joint_map=joint_map, seed=args.seed)
+    splits = ", ".join(f"{k} {v}" for k, v in report.per_split.items())
+    print(f"{args.out}: {report.clips} clips, {report.frames / 20 / 60:.1f} min at 20 fps ({splits})")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     if args.data_command == "vocabulary":
         return _write_vocabulary(args)
+    if args.data_command == "import-bvh":
+        return _import_bvh(args)
     if args.data_command == "synth":
         from seqmotion.synth.corpus import synthesize
 

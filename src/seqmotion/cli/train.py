@@ -98,6 +98,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     extension.add_argument("--prior-ratio", type=_non_negative_float, default=None, metavar="P",
                            help="generator: share of training segments decoded from the prior's z instead of the "
                                 "posterior's (default 0, the paper; trains the path generation uses)")
+    extension.add_argument("--max-sub-epochs", type=positive_int, default=None, metavar="N",
+                           help="generator: at most N sub-epochs per curriculum stage (small preset 4)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
     extension.add_argument("--lambda-velocity", type=_non_negative_float, default=None, metavar="X",
@@ -170,6 +172,7 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
     for flag, stage, field, value in (
             ("--repeat-other-side", "generator", "other_side_repeats", args.repeat_other_side),
             ("--final-stage-sub-epochs", "generator", "final_stage_sub_epochs", args.final_stage_sub_epochs),
+            ("--max-sub-epochs", "generator", "max_sub_epochs", args.max_sub_epochs),
             ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity),
             ("--generated-weight", "decoder", "generated_weight", args.generated_weight)):
         if value is not None:
@@ -195,7 +198,8 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),
-                        ("--final-stage-sub-epochs", args.final_stage_sub_epochs)):
+                        ("--final-stage-sub-epochs", args.final_stage_sub_epochs),
+                        ("--max-sub-epochs", args.max_sub_epochs)):
         if value is not None:
             command += [flag, str(value)]
     for flag, on in (("--no-l2g", args.no_l2g), ("--no-transition", args.no_transition),
