@@ -33,3 +33,25 @@ def test_demo_writes_the_continuous_motion(tmp_path, monkeypatch):
     assert np.linalg.norm(np.diff(joints[:, 0], axis=0), axis=-1).max() < 0.15
     assert (out / "demo.bvh").read_text().startswith("HIERARCHY")
     assert (out / "demo.mp4").stat().st_size > 10_000
+
+
+def test_demo_does_what_its_texts_say():
+    """At the demo's seed the shipped model walks, sits, waves right then left while seated, stands and walks."""
+    from seqmotion.evaluation.context import acting_side, classify_state
+    from seqmotion.evaluation.label_following import measure_segment
+    from seqmotion.pipeline import SequentialMotionPipeline
+    from seqmotion.synth.labels import BodyState, Side
+
+    pipe = SequentialMotionPipeline.from_pretrained("default", device="cpu")
+    texts = [item.split("#")[0] for item in DEMO_SCRIPT]
+    seconds = [float(item.split("#")[1]) for item in DEMO_SCRIPT]
+    motion = pipe(texts, seconds, seed=0)  # the demo's seed
+    walk, sit, wave_right, wave_left, stand_and_walk = (motion.joints[s.start:s.end] for s in motion.spans)
+    assert measure_segment(walk).forward_m >= 2.0
+    assert classify_state(sit[-8:]) is BodyState.SITTING
+    for segment, side in ((wave_right, Side.RIGHT), (wave_left, Side.LEFT)):
+        assert acting_side(segment, "wave") is side
+        assert measure_segment(segment).wrist_above_shoulder_m[0 if side is Side.LEFT else 1] > 0.1
+        assert classify_state(segment[-8:]) is BodyState.SITTING
+    assert classify_state(stand_and_walk[-8:]) is BodyState.STANDING
+    assert measure_segment(stand_and_walk).forward_m >= 1.5

@@ -70,6 +70,17 @@ def test_streaming_pieces_lock_like_the_whole_motion():
     np.testing.assert_allclose(np.concatenate([first, second]), whole, atol=1e-12)
 
 
+def test_any_split_of_a_stream_locks_like_the_whole_motion():
+    joints, features = sliding_stance(frames=36)
+    pattern = np.random.default_rng(0).random((36, 4)) < 0.6  # contacts flickering on and off
+    features[:, layout.CONTACTS] = pattern
+    whole, _ = lock_feet(joints, features)
+    for cut in range(1, 36):
+        first, state = lock_feet(joints[:cut], features[:cut])
+        second, _ = lock_feet(joints[cut:], features[cut:], state)
+        np.testing.assert_allclose(np.concatenate([first, second]), whole, atol=1e-12, err_msg=f"cut {cut}")
+
+
 def test_input_is_not_modified_and_bad_input_is_refused():
     joints, features = sliding_stance()
     before = joints.copy()

@@ -91,22 +91,37 @@ def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | N
         planted = contacts[:, channels[0]] | contacts[:, channels[1]]
         toe_xz = joints[:, toe][:, [0, 2]]
         offset = np.zeros((len(joints), 2))
-        for t in range(len(joints)):
-            if planted[t]:
-                if anchors[side] is None:
-                    # Held where it is shown now, including a correction still fading: no jump.
-                    shown = toe_xz[t] + (fading[side] * fade_left[side] / (blend + 1) if fade_left[side] else 0.0)
-                    anchors[side] = np.array(shown, dtype=np.float64)
-                    fade_left[side] = 0
-                offset[t] = anchors[side] - toe_xz[t]
-                continue
-            if anchors[side] is not None:
-                fading[side] = anchors[side] - toe_xz[t - 1] if t else fading[side]
-                fade_left[side] = blend
-                anchors[side] = None
-            if fade_left[side]:
-                offset[t] = fading[side] * fade_left[side] / (blend + 1)
-                fade_left[side] -= 1
+        anchor, fade, left = anchors[side], fading[side], fade_left[side]
+
+        def fade_out(first: int, stop: int) -> None:
+            # The correction of the last planted frame, shrinking by 1/(blend+1) per free frame.
+            nonlocal left
+            count = min(left, stop - first)
+            if count > 0:
+                offset[first:first + count] = fade * ((left - np.arange(count)) / (blend + 1))[:, None]
+                left -= count
+
+        free_from = 0
+        edges = np.diff(np.concatenate(([0], planted.astype(np.int8), [0])))
+        for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            if anchor is not None and start > 0:
+                # The foot lifted at the start of this piece (the previous piece ended planted).
+                left = blend
+                anchor = None
+            fade_out(free_from, start)
+            if anchor is None:
+                # Held where it is shown now, including a correction still fading: no jump.
+                shown = toe_xz[start] + (fade * left / (blend + 1) if left else 0.0)
+                anchor, left = np.array(shown, dtype=np.float64), 0
+            offset[start:end] = anchor - toe_xz[start:end]
+            fade = anchor - toe_xz[end - 1]
+            if end < len(joints):
+                anchor, left = None, blend
+            free_from = end
+        if anchor is not None and free_from == 0 and len(joints) and not planted[0]:
+            anchor, left = None, blend  # planted at the end of the previous piece, free from this one's start
+        fade_out(free_from, len(joints))
+        anchors[side], fading[side], fade_left[side] = anchor, fade, left
         if not offset.any():
             continue
         shift = np.zeros((len(joints), 3))
