@@ -53,6 +53,17 @@ def _two_bone(hip: np.ndarray, knee: np.ndarray, target: np.ndarray, thigh: floa
     return new_knee, hip + distance * axis
 
 
+def _fade_out(offset: np.ndarray, first: int, stop: int, fade: np.ndarray, left: int, blend: int) -> int:
+    """Write the fading correction into ``offset[first:stop]``; returns the frames of fade still left.
+
+    The correction of the last planted frame shrinks by 1/(blend+1) per free frame.
+    """
+    count = min(left, stop - first)
+    if count > 0:
+        offset[first:first + count] = fade * ((left - np.arange(count)) / (blend + 1))[:, None]
+    return left - max(count, 0)
+
+
 @dataclasses.dataclass(frozen=True)
 class FootLockState:
     """Where each foot is held, carried from one piece of a streamed motion to the next.
@@ -93,14 +104,6 @@ def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | N
         offset = np.zeros((len(joints), 2))
         anchor, fade, left = anchors[side], fading[side], fade_left[side]
 
-        def fade_out(first: int, stop: int) -> None:
-            # The correction of the last planted frame, shrinking by 1/(blend+1) per free frame.
-            nonlocal left
-            count = min(left, stop - first)
-            if count > 0:
-                offset[first:first + count] = fade * ((left - np.arange(count)) / (blend + 1))[:, None]
-                left -= count
-
         free_from = 0
         edges = np.diff(np.concatenate(([0], planted.astype(np.int8), [0])))
         for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
@@ -108,7 +111,7 @@ def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | N
                 # The foot lifted at the start of this piece (the previous piece ended planted).
                 left = blend
                 anchor = None
-            fade_out(free_from, start)
+            left = _fade_out(offset, free_from, start, fade, left, blend)
             if anchor is None:
                 # Held where it is shown now, including a correction still fading: no jump.
                 shown = toe_xz[start] + (fade * left / (blend + 1) if left else 0.0)
@@ -120,7 +123,7 @@ def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | N
             free_from = end
         if anchor is not None and free_from == 0 and len(joints) and not planted[0]:
             anchor, left = None, blend  # planted at the end of the previous piece, free from this one's start
-        fade_out(free_from, len(joints))
+        left = _fade_out(offset, free_from, len(joints), fade, left, blend)
         anchors[side], fading[side], fade_left[side] = anchor, fade, left
         if not offset.any():
             continue
