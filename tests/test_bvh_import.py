@@ -162,3 +162,32 @@ def test_convert_command_reads_bvh(tmp_path):
     assert main(["convert", str(source), "-o", str(tmp_path / "f.npy"), "--to", "features"]) == 0
     assert np.load(tmp_path / "f.npy").shape == (181, 263)
     assert main(["convert", str(tmp_path / "j.npy"), "-o", str(tmp_path / "x.npy"), "--to", "features"]) == 2
+
+
+@needs_bandai
+def test_realism_report_against_the_real_clips(tmp_path, corpus):
+    """The report runs on an imported folder (index.json + new_joints) and says how far the corpus is."""
+    from seqmotion.cli import main
+    from seqmotion.evaluation.realism import gait_statistics
+
+    real = tmp_path / "real"
+    assert main(["data", "import-bvh", str(BANDAI / "bvh"), "--out", str(real), "--labels-from-filename",
+                 "bandai"]) == 0
+    assert {r["content"] for r in json.loads((real / "index.json").read_text())} >= {"walk", "wave-right-hand"}
+    out = tmp_path / "report"
+    assert main(["data", "realism", str(corpus), "--reference", str(real), "--out", str(out)]) == 0
+    report = (out / "realism.md").read_text()
+    assert "| statistic |" in report and "nearest-frame distance" in report and "headline statistics" in report
+    # A real walk varies its speed within each stride and sways; a constant-speed glide does neither.
+    from seqmotion.render.realism_plots import plot_joint_speeds, plot_walk_speed, side_by_side_sheet
+
+    walk = load_bvh_joints(BANDAI / "bvh" / "dataset-2_walk_normal_001.bvh").joints.astype(np.float64)
+    glide = np.repeat(walk[:1], 60, axis=0)
+    glide[:, :, 2] += np.linspace(0, 3.0, 60)[:, None]
+    real_gait, glide_gait = gait_statistics(walk), gait_statistics(glide)
+    assert real_gait["speed_cv"] > 0.1 > glide_gait["speed_cv"]
+    assert real_gait["sway_cm"] > 1.0 > glide_gait["sway_cm"]
+    for picture in (plot_walk_speed(walk, glide, tmp_path / "speed.png"),
+                    plot_joint_speeds([walk], [glide], tmp_path / "speeds.png"),
+                    side_by_side_sheet(walk, glide, tmp_path / "sheet.png")):
+        assert picture.stat().st_size > 1000

@@ -63,6 +63,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="JSON map SMPL joint -> source joint for skeletons the built-in maps do not cover")
     add_seed(mocap)
 
+    realism = actions.add_parser(
+        "realism",
+        help="compare a corpus with real motion capture: gait, secondary motion, pose, coverage",
+        description="Measure a labelled corpus against real motion capture and write realism.md (each statistic "
+        "with the real value, the corpus's and their ratio) and PNGs (a walk's speed over time, joint-speed "
+        "histograms, side-by-side contact sheets) into --out.",
+    )
+    realism.add_argument("corpus", type=Path, metavar="CORPUS", help="labelled corpus folder (written by 'data synth')")
+    realism.add_argument("--reference", type=Path, required=True, metavar="REAL_DIR",
+                         help="real clips: joints/*.npy (or new_joints/*.npy) with an index.json of "
+                         "{name, content} records (the Bandai reference folder, or a 'data import-bvh' output)")
+    add_output(realism, help_text="folder for realism.md and the PNGs")
+    realism.add_argument("--model", default=None, metavar="MODEL",
+                         help="also measure this model folder's autoencoder on real and corpus clips")
+    realism.add_argument("--max-sequences", type=positive_int, default=400, metavar="N",
+                         help="corpus test sequences read (default 400)")
+    add_seed(realism)
+
     vocabulary = actions.add_parser(
         "vocabulary",
         help="write a model folder's list of actions and example phrasings (the unknown-text check)",
@@ -115,7 +133,73 @@ def _import_bvh(args: argparse.Namespace) -> int:
     return 0
 
 
+def _realism(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from seqmotion.data import load_sequential
+    from seqmotion.errors import InputError
+    from seqmotion.evaluation.realism import (
+        autoencoder_rows,
+        format_report,
+        group_corpus,
+        group_reference,
+        realism_report,
+    )
+    from seqmotion.fileio import load_npy, write_text
+    from seqmotion.render.realism_plots import plot_joint_speeds, plot_walk_speed, side_by_side_sheet
+
+    index_path = args.reference / "index.json"
+    folder = next((args.reference / d for d in ("joints", "new_joints") if (args.reference / d).is_dir()), None)
+    if not index_path.is_file() or folder is None:
+        raise InputError(f"{args.reference} needs index.json and a joints/ (or new_joints/) folder")
+    try:
+        records = json.loads(index_path.read_text(encoding="utf-8"))
+        contents = {str(r["name"]): str(r.get("content", "")) for r in records}
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as exc:
+        raise InputError(f"{index_path} must be a JSON list of {{name, content}} records: {exc}") from None
+    clips = {name: load_npy(folder / f"{name}.npy").astype(np.float64) for name in contents
+             if (folder / f"{name}.npy").is_file()}
+    if not clips:
+        raise InputError(f"no clips of {index_path} found in {folder}")
+    reference = group_reference(clips, contents)
+    corpus = group_corpus(load_sequential(args.corpus, "test")[: args.max_sequences])
+    rows = realism_report(reference, corpus, seed=args.seed)
+    if args.model is not None:
+        import torch
+
+        from seqmotion.pipeline import SequentialMotionPipeline
+
+        pipe = SequentialMotionPipeline.from_pretrained(args.model, device="cpu")
+        autoencoder, normalizer = pipe.model.autoencoder, pipe.normalizer
+
+        def encode_decode(features: np.ndarray) -> np.ndarray:
+            x = torch.tensor(normalizer.normalize(features), dtype=torch.float32)[None]
+            with torch.no_grad():
+                y = autoencoder.decode(autoencoder.encode(x, apply_dropout=False))[0].numpy()
+            return normalizer.denormalize(y)
+
+        real_clips = [c for group in ("walk", "wave", "raise") for c in reference[group]]
+        corpus_clips = [c for group in ("walk", "wave", "raise") for c in corpus[group]]
+        rows += autoencoder_rows(real_clips, corpus_clips, encode_decode)
+    args.out.mkdir(parents=True, exist_ok=True)
+    report = format_report(rows)
+    pictures = []
+    if reference["walk"] and corpus["walk"]:
+        pictures += [plot_walk_speed(reference["walk"][0], corpus["walk"][0], args.out / "walk_speed.png"),
+                     plot_joint_speeds(reference["walk"], corpus["walk"], args.out / "joint_speeds.png"),
+                     side_by_side_sheet(reference["walk"][0], corpus["walk"][0], args.out / "contact_sheet.png")]
+    counts = ", ".join(f"{g}: {len(reference[g])} real / {len(corpus[g])} corpus" for g in reference)
+    write_text(args.out / "realism.md", f"# Realism: {args.corpus} against {args.reference}\n\nClips ({counts}).\n\n"
+               f"{report}\n\n" + "".join(f"![{p.stem}]({p.name})\n" for p in pictures))
+    print(report)
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.data_command == "realism":
+        return _realism(args)
     if args.data_command == "vocabulary":
         return _write_vocabulary(args)
     if args.data_command == "import-bvh":

@@ -7,7 +7,8 @@ Captions come from the file name: a regular expression with named groups
 ``dataset-<n>_<content>_<style>_<take>``) and a text template over those groups (``--text``,
 default "a person {action} in {a_style} way"). ``{action}`` is the content written as a verb
 phrase (:data:`ACTION_PHRASES` knows the Bandai contents: "walk-back" -> "walks backward"), and
-``{a_style}`` the style with its article ("an elderly"). Clips are split into train / val / test
+``{a_style}`` the style with its article ("an elderly"). ``index.json`` lists every clip's
+labels. Clips are split into train / val / test
 (0.8 / 0.05 / 0.15) by a seeded shuffle, and ``Mean.npy`` / ``Std.npy`` are computed from the
 train clips, so the folder trains and evaluates like any HumanML3D folder.
 
@@ -17,6 +18,7 @@ A clip that fails to import stops the run with the file named and leaves nothing
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import os
 import shutil
@@ -31,12 +33,13 @@ from seqmotion.data.humanml3d import FEATURE_DIR, write_humanml3d_clip, write_me
 from seqmotion.data.splits import write_split
 from seqmotion.data.types import Caption, MotionClip
 from seqmotion.errors import InputError
-from seqmotion.fileio import save_npy
+from seqmotion.fileio import save_npy, write_text
 from seqmotion.representation import compute_mean_std, joints_to_features
 
 log = logging.getLogger(__name__)
 
 JOINTS_DIR = "new_joints"
+INDEX_FILE = "index.json"
 DEFAULT_TEXT = "a person {action} in {a_style} way"
 PATTERNS = {"bandai": BANDAI_PATTERN}
 SPLIT_FRACTIONS = (("train", 0.8), ("val", 0.05), ("test", 0.15))
@@ -117,10 +120,11 @@ def import_bvh_folder(inputs: Sequence[str | os.PathLike[str]], out: str | os.Pa
     if len(set(stems)) != len(stems):
         raise InputError("two BVH files have the same name; clip names must be unique")
     # Everything that can be refused on the names is refused before anything is written.
-    captions = {}
+    captions, records = {}, []
     for stem in stems:
         labels = labels_from_filename(stem, pattern) if pattern else {}
         captions[stem] = caption_text(text, labels)
+        records.append({"name": stem, **labels, "text": captions[stem]})
     order = np.random.default_rng(seed).permutation(len(files))
     splits: dict[str, list[str]] = {name: [] for name, _ in SPLIT_FRACTIONS}
     edges = np.cumsum([fraction for _, fraction in SPLIT_FRACTIONS]) * len(files)
@@ -149,6 +153,8 @@ def import_bvh_folder(inputs: Sequence[str | os.PathLike[str]], out: str | os.Pa
         train = splits["train"] or stems
         mean, std = compute_mean_std(np.load(stage / FEATURE_DIR / f"{name}.npy") for name in train)
         write_mean_std(stage, mean, std)
+        # The file-name labels per clip, as `seqmotion data realism --reference` reads them.
+        write_text(stage / INDEX_FILE, json.dumps(records, indent=1) + "\n")
         if root.is_dir():
             root.rmdir()  # empty, checked above
         stage.rename(root)
