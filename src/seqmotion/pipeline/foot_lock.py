@@ -6,7 +6,8 @@ foot whose heel or toe contact is on is *planted*; while planted its horizontal 
 not change, but generated motion lets it slide. :func:`lock_feet` holds each planted foot where
 it was at the first planted frame, fades the correction out over ``blend`` frames after it
 lifts, and re-solves the leg with two-bone IK (hip fixed, knee in the plane the generated knee
-chose), so bone lengths stay exactly what they were. It only looks back, so a streaming session
+chose), so bone lengths stay exactly what they were. Only an upright body's feet are held (a
+seated or crouching figure's feet move with the pose). It only looks back, so a streaming session
 locks piece by piece with the same result. Heights are left as generated: the contacts say when
 a foot is down, not where the floor is.
 """
@@ -27,6 +28,8 @@ _LEGS = {"left": (_J["left_hip"], _J["left_knee"], _J["left_ankle"], _J["left_fo
          "right": (_J["right_hip"], _J["right_knee"], _J["right_ankle"], _J["right_foot"], (2, 3))}
 CONTACT_THRESHOLD = 0.5
 DEFAULT_BLEND_FRAMES = 3
+# Pelvis height (m) above which the body counts as upright (standing, walking, running).
+UPRIGHT_MIN_PELVIS_M = 0.72
 
 
 def _two_bone(hip: np.ndarray, knee: np.ndarray, target: np.ndarray, thigh: float, shin: float
@@ -96,10 +99,13 @@ def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | N
         raise InputError(f"blend must be a whole number of frames >= 0, got {blend!r}")
     state = state or FootLockState()
     contacts = features[:, layout.CONTACTS] > CONTACT_THRESHOLD
+    # Only an upright body's feet are held: sitting down, kneeling or lying, the feet move with
+    # the pose (and the contacts stay on), and holding them put the body in the wrong pose.
+    upright = joints[:, _J["pelvis"], 1] >= UPRIGHT_MIN_PELVIS_M
     out = joints.copy()
     anchors, fading, fade_left = list(state.anchors), list(state.fading), list(state.fade_left)
     for side, (hip, knee, ankle, toe, channels) in enumerate(_LEGS.values()):
-        planted = contacts[:, channels[0]] | contacts[:, channels[1]]
+        planted = (contacts[:, channels[0]] | contacts[:, channels[1]]) & upright
         toe_xz = joints[:, toe][:, [0, 2]]
         offset = np.zeros((len(joints), 2))
         anchor, fade, left = anchors[side], fading[side], fade_left[side]
