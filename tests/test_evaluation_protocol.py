@@ -325,7 +325,7 @@ def test_evaluate_and_quality_say_when_a_refined_decoder_decodes(corpus: Path, e
     assert main(["train", "decoder", "--data", str(corpus), "--preset", "tiny", "--out", str(run)]) == 0
     js = tmp_path / "rows.json"
     base = ["evaluate", "--data", str(corpus), "--split", "train", "--evaluator", str(evaluator_dir),
-            "--replications", "1", "--mm-repeats", "2", "--json", str(js)]
+            "--replications", "1", "--mm-repeats", "2", "--label-seeds", "0", "--json", str(js)]
     assert main([*base, "--checkpoint", str(run), "--baseline", f"Before={tiny_model}"]) == 0
     rows = json.loads(js.read_text())
     assert set(rows) == {"Real motions", "Ours (refined decoder)", "Before"}
