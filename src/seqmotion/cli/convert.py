@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seqmotion.cli.options import add_fps, add_output
+from seqmotion.cli.options import add_fps, add_joint_map, add_output
 from seqmotion.errors import InputError
 from seqmotion.fileio import check_features, check_joints, load_npy, save_npy
 from seqmotion.representation import features_to_joints, joints_to_features
@@ -118,9 +118,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     bvh = parser.add_argument_group("BVH input (motion capture)")
     bvh.add_argument("--to", choices=("joints", "features"), default=None,
                      help="what a .bvh input becomes in a .npy: SMPL-22 joints (default) or HumanML3D features")
-    bvh.add_argument("--joint-map", type=Path, default=None, metavar="FILE",
-                     help="JSON map SMPL joint -> source joint, for skeletons the built-in maps (SMPL names, "
-                     "Bandai, CMU, Mixamo) do not cover")
+    add_joint_map(bvh)
     bvh.add_argument("--source-units", choices=("m", "cm", "mm"), default=None,
                      help="length unit of the BVH (default: detected from the body's height)")
     bvh.add_argument("--up", choices=("y", "z"), default=None, help="up axis of the BVH (default: detected)")

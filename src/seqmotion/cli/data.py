@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seqmotion.cli.options import add_output, add_seed, add_workers, positive_int
+from seqmotion.cli.options import add_joint_map, add_output, add_seed, add_workers, positive_int
 
 # The generator and the renderer are imported when a data command runs, not when the parser
 # is built: every other command's parser is built too, and should not pay for (or break on)
@@ -59,8 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     mocap.add_argument("--text", default="a person {action} in {a_style} way", metavar="TEMPLATE",
                        help="caption template over the pattern's groups; {action} is the content as a verb phrase, "
                        "{a_style} the style with its article (default: 'a person {action} in {a_style} way')")
-    mocap.add_argument("--joint-map", type=Path, default=None, metavar="FILE",
-                       help="JSON map SMPL joint -> source joint for skeletons the built-in maps do not cover")
+    add_joint_map(mocap)
     add_seed(mocap)
 
     realism = actions.add_parser(

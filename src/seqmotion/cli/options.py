@@ -78,3 +78,10 @@ def parse_named_models(items: list[str], flag: str = "--also") -> list[tuple[str
             raise InputError(f"{flag} must be NAME=RUN, got {item!r}")
         out.append((name.strip(), run.strip()))
     return out
+
+
+def add_joint_map(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """``--joint-map FILE``: where the SMPL joints are in a BVH skeleton the built-in maps do not cover."""
+    parser.add_argument("--joint-map", type=Path, default=None, metavar="FILE",
+                        help="JSON map SMPL joint -> source joint name, for BVH skeletons the built-in maps (SMPL "
+                        "names, Bandai, CMU, Mixamo) do not cover")

@@ -20,6 +20,15 @@ def _figure():
     return plt
 
 
+def _save(plt, figure, axis, path: Path) -> Path:
+    axis.legend()
+    figure.tight_layout()
+    with atomic_path(path) as tmp:
+        figure.savefig(tmp, format="png")
+    plt.close(figure)
+    return path
+
+
 def plot_walk_speed(reference: np.ndarray, corpus: np.ndarray, path: Path) -> Path:
     """Pelvis horizontal speed of one reference walk and one corpus walk, over time."""
     plt = _figure()
@@ -29,12 +38,7 @@ def plot_walk_speed(reference: np.ndarray, corpus: np.ndarray, path: Path) -> Pa
         axis.plot(np.arange(len(speed)) / FPS, speed, label=label)
     axis.set_xlabel("time (s)")
     axis.set_ylabel("pelvis speed (m/s)")
-    axis.legend()
-    figure.tight_layout()
-    with atomic_path(path) as tmp:
-        figure.savefig(tmp, format="png")
-    plt.close(figure)
-    return path
+    return _save(plt, figure, axis, path)
 
 
 def plot_joint_speeds(reference: Sequence[np.ndarray], corpus: Sequence[np.ndarray], path: Path) -> Path:
@@ -47,12 +51,7 @@ def plot_joint_speeds(reference: Sequence[np.ndarray], corpus: Sequence[np.ndarr
         axis.hist(np.clip(speeds, 0, 8.0), bins=bins, histtype="step", density=True, label=label, log=True)
     axis.set_xlabel("joint speed (m/s)")
     axis.set_ylabel("density")
-    axis.legend()
-    figure.tight_layout()
-    with atomic_path(path) as tmp:
-        figure.savefig(tmp, format="png")
-    plt.close(figure)
-    return path
+    return _save(plt, figure, axis, path)
 
 
 def side_by_side_sheet(reference: np.ndarray, corpus: np.ndarray, path: Path) -> Path:
