@@ -19,10 +19,9 @@ every attribute its label fixes:
 * **angle**: the turn angle is within :data:`ANGLE_TOLERANCE_DEG` of the labelled one;
 * **final state**: the body state at the segment's end (pelvis height, knees, feet).
 
-A few actions cannot be seen in joint positions at all: turning the head about the neck's own
-axis ("shake the head", "look around") moves no joint of the 22, so those segments get no
-action check (the HumanML3D representation has no face or nose joint). They still get their
-final-state check.
+Head actions have no face joint to look at (HumanML3D has none): nodding, shaking the head and
+looking around are checked by the head joint's path relative to the neck in the body frame, which
+the corpus's neck rotation moves by at least 9 cm and a still head by at most 6.
 
 The same checker runs on the corpus's real motions; how close they score to 1 bounds what it
 can tell (the tests require at least 0.98).
@@ -191,8 +190,6 @@ def heading_angles(joints: np.ndarray) -> np.ndarray:
 
 # Checks ----------------------------------------------------------------------------------------
 
-_TRAVELS = frozenset({"walk", "jog", "run", "tiptoe", "walk_sideways", "skip", "walk_s_shape", "walk_and_wave",
-                      "walk_and_raise_arm", "walk_and_clap", "jog_and_punch"})
 # Pelvis travel (m) that a locomotion segment shows at least; a still figure shows ~0.
 MIN_TRAVEL_M = 0.5
 
