@@ -76,8 +76,8 @@ class MotionSequence:
         object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "spans", check_spans(tuple(self.spans), len(features)))
         object.__setattr__(self, "chunks", check_spans(tuple(self.chunks), len(features)))
-        if not all(isinstance(w, str) for w in self.warnings):
-            raise InputError("warnings must be strings")
+        if isinstance(self.warnings, str) or not all(isinstance(w, str) for w in self.warnings):
+            raise InputError("warnings must be a sequence of strings")
         object.__setattr__(self, "warnings", tuple(self.warnings))
         if self.start_frame < 0:
             raise InputError(f"start_frame must be >= 0, got {self.start_frame}")
