@@ -294,3 +294,34 @@ def test_previous_word_marker_is_trained() -> None:
     model = tiny_model(fusion_previous_words=True)
     _forward(model, *random_pair()).loss.backward()
     assert model.previous_word_marker.grad is not None and model.previous_word_marker.grad.abs().sum() > 0
+
+
+@pytest.mark.parametrize("scope", ["all", "prior_mean"])
+def test_prior_path_scope_decides_what_the_prior_decoded_losses_train(scope: str) -> None:
+    model = tiny_model(prior_ratio=1.0, prior_path_scope=scope)
+    a, b = random_pair()
+    out = _forward(model, a, b, use_prior=True)
+    (out.losses.code + out.losses.motion).backward()  # the reconstruction terms, without the KL
+
+    def grad_norm(params) -> float:
+        return sum(float(p.grad.abs().sum()) for p in params if p.grad is not None)
+
+    latent = model.config.latent_dim
+    prior_head = model.vae.prior.head
+    mean_grad = float(prior_head.weight.grad[:latent].abs().sum())
+    variance_grad = float(prior_head.weight.grad[latent:].abs().sum())
+    decoder_grad = grad_norm(model.vae.generator.parameters())
+    assert mean_grad > 0
+    if scope == "all":
+        assert decoder_grad > 0 and variance_grad > 0
+    else:
+        # The decoder and the prior's variance learn from the posterior path and the KL only.
+        assert decoder_grad == 0 and variance_grad == 0
+        assert grad_norm(model.autoencoder.decoder.parameters()) == 0
+        assert all(p.requires_grad for p in model.vae.generator.parameters())  # restored
+        assert grad_norm(model.fusion.parameters()) > 0  # the text path still learns from it
+
+
+def test_prior_path_scope_is_checked() -> None:
+    with pytest.raises(InputError, match="prior_path_scope"):
+        tiny_model(prior_path_scope="decoder")

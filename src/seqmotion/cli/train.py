@@ -98,6 +98,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     extension.add_argument("--prior-ratio", type=_non_negative_float, default=None, metavar="P",
                            help="generator: share of training segments decoded from the prior's z instead of the "
                                 "posterior's (default 0, the paper; trains the path generation uses)")
+    extension.add_argument("--prior-path-scope", choices=("all", "prior_mean"), default=None,
+                           help="generator: what the prior-decoded segments of --prior-ratio train: 'all' modules "
+                                "(default) or only the prior's mean and the text path ('prior_mean': the decoder "
+                                "keeps using z, see docs/training.md)")
     extension.add_argument("--max-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: at most N sub-epochs per curriculum stage (small preset 4)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
@@ -122,6 +126,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--lambda-trans", args.lambda_trans is not None),
                                    ("--lambda-kl", args.lambda_kl is not None),
                                    ("--prior-ratio", args.prior_ratio is not None),
+                                   ("--prior-path-scope", args.prior_path_scope is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words)) if on]
     if given:
@@ -152,6 +157,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["lambda_kl"] = args.lambda_kl
     if args.prior_ratio is not None:
         changes["prior_ratio"] = args.prior_ratio
+    if args.prior_path_scope is not None:
+        changes["prior_path_scope"] = args.prior_path_scope
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.fusion_previous_words:
@@ -195,6 +202,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
     for flag, value in (("--max-steps", args.max_steps), ("--epochs", args.epochs), ("--threads", args.threads),
                         ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans),
                         ("--lambda-kl", args.lambda_kl), ("--prior-ratio", args.prior_ratio),
+                        ("--prior-path-scope", args.prior_path_scope),
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),

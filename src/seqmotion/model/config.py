@@ -36,6 +36,7 @@ CONFIG_VERSION = 1
 Mode = Literal["st2m", "t2m", "t2m_joint", "compulsion_code"]
 GlobalTextEncoderKind = Literal["minilm", "clip"]
 LocalTextEncoderKind = Literal["minilm", "glove"]
+PriorPathScope = Literal["all", "prior_mean"]
 
 PRESET_NAMES = ("paper", "small", "tiny")
 
@@ -109,6 +110,11 @@ class ModelConfig:
     # Share of training segments decoded from the prior's z instead of the posterior's (not in the
     # paper, which always decodes the posterior's): trains the path that generation uses.
     prior_ratio: float = 0.0
+    # What the prior-decoded segments train. "all": every module, the decoder included, which
+    # learns to ignore the noisy z and collapses the latent (measured in docs/training.md).
+    # "prior_mean": only the prior's mean and the text path; the decoder and the prior's variance
+    # are trained by the posterior path and the KL term alone, so z keeps its share of the motion.
+    prior_path_scope: PriorPathScope = "all"
     curriculum: bool = True
     curriculum_start_snippets: int = 10
     curriculum_max_sub_epochs: int = 50
@@ -122,7 +128,7 @@ class ModelConfig:
         _check_field_types(self)
         if self.version != CONFIG_VERSION:
             raise InputError(f"model config version {self.version} is not supported (expected {CONFIG_VERSION})")
-        for name in ("mode", "global_text_encoder", "local_text_encoder"):
+        for name in ("mode", "global_text_encoder", "local_text_encoder", "prior_path_scope"):
             allowed = get_args(_FIELD_TYPES[name])
             if getattr(self, name) not in allowed:
                 raise InputError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
@@ -289,7 +295,8 @@ class ModelConfig:
 
 _FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)
 
-_ADDED_FIELD_DEFAULTS: dict[str, Any] = {"fusion_previous_words": False, "prior_ratio": 0.0}
+_ADDED_FIELD_DEFAULTS: dict[str, Any] = {"fusion_previous_words": False, "prior_ratio": 0.0,
+                                         "prior_path_scope": "all"}
 
 
 def _check_field_types(config: ModelConfig) -> None:

@@ -38,7 +38,7 @@ from seqmotion.errors import InputError
 from seqmotion.model.autoencoder import MotionAutoencoder
 from seqmotion.model.config import ModelConfig
 from seqmotion.model.fusion import FusionMemory, SemanticFusion
-from seqmotion.model.layers import length_mask
+from seqmotion.model.layers import length_mask, no_gradient_to
 from seqmotion.model.losses import GeneratorLosses, combine_losses, gaussian_kl, masked_smooth_l1, transition_loss
 from seqmotion.model.text import FrozenTextFeatureCache, GlobalTextProjection, LocalTextEncoder
 from seqmotion.model.transition import TransitionReasoner
@@ -331,6 +331,17 @@ class SequentialMotionGenerator(nn.Module):
 
     def _rollout_train(self, cond: TextConditioning, start: torch.Tensor, target: torch.Tensor,
                        num_snippets: torch.Tensor, teacher_forcing: bool, use_prior: bool) -> SegmentPrediction:
+        prior_mean_only = use_prior and self.config.prior_path_scope == "prior_mean"
+        if prior_mean_only:
+            # The decoders learn only from the posterior's z, so they keep reading z for the
+            # action's shape instead of learning to ignore the prior's noise.
+            with no_gradient_to(self.vae.generator, self.autoencoder.decoder):
+                return self._rollout(cond, start, target, num_snippets, teacher_forcing, use_prior, True)
+        return self._rollout(cond, start, target, num_snippets, teacher_forcing, use_prior, False)
+
+    def _rollout(self, cond: TextConditioning, start: torch.Tensor, target: torch.Tensor,
+                 num_snippets: torch.Tensor, teacher_forcing: bool, use_prior: bool,
+                 prior_mean_only: bool) -> SegmentPrediction:
         batch, steps, _ = target.shape
         num_start = start.shape[1]
         positions = self.vae.positional_terms(num_snippets, steps).to(target.dtype)
@@ -341,7 +352,8 @@ class SequentialMotionGenerator(nn.Module):
         outputs = []
         for t in range(steps):
             fused = self.fusion(query, cond.memory)
-            step = self.vae.train_step(gate, target[:, t], fused, state, positions[t], noise[t], use_prior)
+            step = self.vae.train_step(gate, target[:, t], fused, state, positions[t], noise[t], use_prior,
+                                       prior_mean_only)
             outputs.append(step)
             state = step.state
             query = state.query

@@ -1,8 +1,11 @@
-"""Small pieces shared by the model's modules: weight init, sinusoidal tables, length masks."""
+"""Small pieces shared by the model's modules: weight init, sinusoidal tables, length masks,
+freezing weights for part of a forward pass."""
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 
 import torch
 from torch import nn
@@ -30,3 +33,20 @@ def sinusoidal_table(num_positions: int, dim: int) -> torch.Tensor:
 def length_mask(lengths: torch.Tensor, max_len: int) -> torch.Tensor:
     """Boolean (B, max_len) mask, True at the first ``lengths[b]`` positions of row b."""
     return torch.arange(max_len, device=lengths.device).unsqueeze(0) < lengths.unsqueeze(1)
+
+
+@contextlib.contextmanager
+def no_gradient_to(*modules: nn.Module) -> Iterator[None]:
+    """Inside the block, operations record no gradient for these modules' weights.
+
+    Autograd decides at operation time, so the graph built inside reaches the inputs but not the
+    weights even after the flags are restored. Weights that were already frozen stay frozen.
+    """
+    params = [p for m in modules for p in m.parameters() if p.requires_grad]
+    for p in params:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in params:
+            p.requires_grad_(True)

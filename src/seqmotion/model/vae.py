@@ -155,17 +155,23 @@ class TemporalVAE(nn.Module):
         )
 
     def train_step(self, gate: torch.Tensor, target: torch.Tensor, fused: torch.Tensor, state: VAEState,
-                   position: torch.Tensor, noise: torch.Tensor, use_prior: bool = False) -> TrainStep:
+                   position: torch.Tensor, noise: torch.Tensor, use_prior: bool = False,
+                   prior_mean_only: bool = False) -> TrainStep:
         """One teacher-side step: posterior and prior statistics, and the code from posterior z.
 
         ``use_prior`` decodes from the prior's z instead (the official validation pass); ``noise``
-        is ε for whichever distribution is sampled.
+        is ε for whichever distribution is sampled. ``prior_mean_only`` (with ``use_prior``) keeps
+        the losses of this step off the prior's variance (``prior_path_scope="prior_mean"``; the
+        caller freezes the decoders).
         """
         if state.posterior is None:
             raise ValueError("train_step needs a state made with with_posterior=True")
         mu_q, logvar_q, h_q = self.posterior(torch.cat([gate, target, fused], dim=-1), state.posterior, position)
         mu_p, logvar_p, h_p = self.prior(torch.cat([gate, fused], dim=-1), state.prior, position)
-        z = reparameterize(mu_p, logvar_p, noise) if use_prior else reparameterize(mu_q, logvar_q, noise)
+        if use_prior:
+            z = reparameterize(mu_p, logvar_p.detach() if prior_mean_only else logvar_p, noise)
+        else:
+            z = reparameterize(mu_q, logvar_q, noise)
         code, h_g = self.generator(torch.cat([gate, fused, z], dim=-1), state.generator, position)
         return TrainStep(code, mu_q, logvar_q, mu_p, logvar_p, VAEState(prior=h_p, generator=h_g, posterior=h_q))
 
