@@ -7,6 +7,7 @@ where the tiny test split has fewer than 32 pairs.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import shutil
 from pathlib import Path
@@ -188,6 +189,42 @@ def test_evaluate_command_writes_table_and_json(corpus: Path, evaluator_dir: Pat
     following = rows["label_following"]["Ours"]
     assert following["seeds"] == 2 and following["real"]["overall"] >= 0.98
     assert following == rows["label_following"]["Again"]
+
+
+def test_evaluate_uses_the_shipped_evaluator_for_a_built_in_corpus(corpus: Path, evaluator_dir: Path,
+                                                                  tiny_model: Path, tmp_path: Path, monkeypatch,
+                                                                  caplog) -> None:
+    from seqmotion import pretrained
+    from seqmotion.evaluation.evaluator import load_evaluator
+
+    # The evaluator records which corpus it learned from.
+    trained_on = load_evaluator(evaluator_dir)[2]["extra"]["data"]["corpus"]
+    assert trained_on == {key: json.loads((corpus / "manifest.json").read_text())[key]
+                          for key in ("generator_version", "preset", "seed")}
+    monkeypatch.setattr(pretrained, "default_evaluator_dir", lambda: evaluator_dir)
+    args = ["evaluate", "--checkpoint", str(tiny_model), "--data", str(corpus), "--split", "train",
+            "--replications", "1", "--mm-repeats", "2", "--label-seeds", "0", "--json", str(tmp_path / "a.json")]
+    with caplog.at_level(logging.INFO):
+        assert main(args) == 0
+    assert "using the shipped evaluator" in caplog.text and "generator version" in caplog.text
+    assert "comparable only" not in caplog.text
+
+    # A corpus of another generator version still evaluates, with a warning that says why numbers differ.
+    other = tmp_path / "other_version"
+    shutil.copytree(corpus, other, ignore=shutil.ignore_patterns("humanml3d"))
+    manifest = json.loads((other / "manifest.json").read_text())
+    manifest["generator_version"] = "0"
+    (other / "manifest.json").write_text(json.dumps(manifest))
+    caplog.clear()
+    with caplog.at_level(logging.INFO):
+        assert main([*args[:4], str(other), *args[5:]]) == 0
+    assert "comparable only" in caplog.text
+
+    # Data that is not a built-in corpus still needs an evaluator of its own.
+    plain = tmp_path / "plain"
+    shutil.copytree(corpus, plain, ignore=shutil.ignore_patterns("humanml3d"))
+    (plain / "manifest.json").unlink()
+    assert main([*args[:4], str(plain), *args[5:]]) == 2
 
 
 @pytest.mark.parametrize(("extra", "message"), [

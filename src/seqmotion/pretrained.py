@@ -37,10 +37,16 @@ DECODER_RECORD_FILE = "train_decoder.json"  # the stage's record; it names a sto
 # Metadata key of DECODER_FILE: the SHA-256 of the GENERATOR_FILE whose decoder it refines.
 REFINED_FROM_KEY = "generator_sha256"
 DEFAULT_NAME = "default"
+DEFAULT_EVALUATOR_NAME = "evaluator"
 
 
 def default_model_dir() -> Path:
     return Path(__file__).resolve().parent / "assets" / DEFAULT_NAME
+
+
+def default_evaluator_dir() -> Path:
+    """The evaluator trained on the default corpus, shipped so evaluation works out of the box."""
+    return Path(__file__).resolve().parent / "assets" / DEFAULT_EVALUATOR_NAME
 
 
 def resolve_model_dir(name_or_path: str | os.PathLike[str]) -> Path:

@@ -5,7 +5,8 @@
 Prints a Markdown table with the rows "Real motions", the model and every ``--baseline`` (see
 :mod:`seqmotion.evaluation.protocol` for the protocol and the metrics), and writes it with
 ``--out`` (Markdown) / ``--json``. The evaluator is a folder trained with ``seqmotion train
-evaluator`` (default: ``DATA/evaluator``), or T2M's official ``finest.tar`` with ``--glove-dir``
+evaluator`` (default: ``DATA/evaluator``; for a built-in corpus without one, the evaluator
+shipped with the package, trained on the default corpus), or T2M's official ``finest.tar`` with ``--glove-dir``
 and ``--evaluator-meta`` (the folder with the official ``mean.npy`` / ``std.npy``).
 """
 
@@ -44,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="another model folder to evaluate as a row NAME (repeatable)")
     parser.add_argument("--evaluator", type=Path, default=None, metavar="PATH",
                         help="evaluator folder (seqmotion train evaluator) or T2M's finest.tar "
-                        "(default DATA/evaluator)")
+                        "(default DATA/evaluator, else for a built-in corpus the shipped one)")
     parser.add_argument("--evaluator-meta", type=Path, default=None, metavar="DIR",
                         help="with an official finest.tar: the folder holding its mean.npy and std.npy")
     add_word_features(parser)
@@ -69,11 +70,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _load_evaluator(args: argparse.Namespace):
     from seqmotion.data import load_mean_std
+    from seqmotion.data.sequential import corpus_identity
     from seqmotion.evaluation.evaluator import load_evaluator, load_official_checkpoint
     from seqmotion.evaluation.word_features import build_word_features
     from seqmotion.representation import Normalizer
 
-    path = args.evaluator if args.evaluator is not None else args.data / "evaluator"
+    path, shipped = _evaluator_location(args)
     words = build_word_features(args.word_features, None if args.glove_dir is None else str(args.glove_dir))
     if path.is_file():
         if args.word_features != "glove" or args.evaluator_meta is None:
@@ -84,8 +86,37 @@ def _load_evaluator(args: argparse.Namespace):
     if not path.is_dir():
         raise CheckpointError(f"no evaluator at {path}: train one with `seqmotion train evaluator --data "
                               f"{args.data} --out {path}` or pass --evaluator")
-    evaluator, normalizer, _ = load_evaluator(path, words.identifier)
+    evaluator, normalizer, metadata = load_evaluator(path, words.identifier)
+    if shipped:
+        _check_shipped_evaluator_fits(metadata, corpus_identity(args.data))
     return evaluator, normalizer, words
+
+
+def _evaluator_location(args: argparse.Namespace) -> tuple[Path, bool]:
+    """(evaluator path, whether it is the shipped one): --evaluator, DATA/evaluator, or for a built-in
+    corpus the evaluator shipped with the package."""
+    from seqmotion import pretrained
+    from seqmotion.data.sequential import corpus_identity
+
+    if args.evaluator is not None:
+        return args.evaluator, False
+    local = args.data / "evaluator"
+    if local.exists() or corpus_identity(args.data) is None or not pretrained.default_evaluator_dir().is_dir():
+        return local, False
+    return pretrained.default_evaluator_dir(), True
+
+
+def _check_shipped_evaluator_fits(metadata: dict, identity: dict | None) -> None:
+    trained_on = metadata["extra"].get("data", {}).get("corpus")
+    described = "the built-in corpus" if not trained_on else (
+        f"the built-in corpus (generator version {trained_on['generator_version']}, preset "
+        f"{trained_on['preset']!r}, seed {trained_on['seed']})")
+    log.info("using the shipped evaluator, trained on %s; pass --evaluator to use another", described)
+    if trained_on and identity and trained_on["generator_version"] != identity["generator_version"]:
+        log.warning("the shipped evaluator was trained on corpus generator version %s, --data is version %s: "
+                    "FID and R-precision are comparable only between runs on one version; train a matching "
+                    "evaluator with `seqmotion train evaluator`", trained_on["generator_version"],
+                    identity["generator_version"])
 
 
 def run(args: argparse.Namespace) -> int:

@@ -41,6 +41,27 @@ DEFAULT_TEXT_DIR = "texts"
 DEFAULT_LABEL_DIR = "labels"
 # The built-in corpus's per-sequence list of the grammar template that worded each segment.
 TEMPLATE_DIR = "templates"
+# The built-in corpus's manifest (written by seqmotion.synth.corpus); other datasets have none.
+MANIFEST_FILE = "manifest.json"
+CORPUS_IDENTITY_KEYS = ("generator_version", "preset", "seed")
+
+
+def corpus_identity(root: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """Which built-in corpus ``root`` is ({generator_version, preset, seed}), None for other data.
+
+    Recorded beside models and evaluators so a later run can tell whether it measures them on the
+    corpus they were trained on.
+    """
+    path = Path(root) / MANIFEST_FILE
+    if not path.is_file():
+        return None
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DataFormatError(f"cannot read {path}: {exc}") from exc
+    if not isinstance(manifest, dict) or not all(key in manifest for key in CORPUS_IDENTITY_KEYS):
+        raise DataFormatError(f"{path} is not a corpus manifest (it needs {', '.join(CORPUS_IDENTITY_KEYS)})")
+    return {key: manifest[key] for key in CORPUS_IDENTITY_KEYS}
 
 
 def segment_file_name(name: str, index: int) -> str:

@@ -66,7 +66,7 @@ from seqmotion.data import (
     write_sequential_sample,
     write_split,
 )
-from seqmotion.data.sequential import DEFAULT_MOTION_DIR, TEMPLATE_DIR, segment_file_name
+from seqmotion.data.sequential import DEFAULT_MOTION_DIR, MANIFEST_FILE, TEMPLATE_DIR, segment_file_name
 from seqmotion.errors import DataFormatError, InputError
 from seqmotion.fileio import atomic_write, save_npy, write_text
 from seqmotion.representation import compute_mean_std, features_to_joints, joints_to_features
@@ -87,7 +87,6 @@ SPLITS = ("train", "val", "test")
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.05, "test": 0.15}
 HUMANML3D_DIR = "humanml3d"
 NEW_JOINTS_DIR = "new_joints"
-MANIFEST_FILE = "manifest.json"
 IN_PROGRESS_FILE = ".synth_in_progress.json"
 # Sequences per worker task: small enough to balance two workers, large enough that task
 # overhead does not matter.

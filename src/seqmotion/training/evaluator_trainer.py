@@ -33,6 +33,7 @@ import torch
 from torch import nn
 from torch.utils.data import Dataset
 
+from seqmotion.data.sequential import corpus_identity
 from seqmotion.errors import DataFormatError, InputError
 from seqmotion.evaluation.evaluator import EvaluatorConfig, TextMotionEvaluator, save_evaluator
 from seqmotion.evaluation.word_features import WordFeatures, pair_tagged_text
@@ -183,7 +184,8 @@ def train_evaluator(data_root: str | os.PathLike[str], out_dir: str | os.PathLik
     collate = PairCollator(word_features, evaluator_config.max_words)
     collate.precompute(train_set.texts + val_set.texts)
     data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
-                 "train_pairs": len(train_set), "val_pairs": len(val_set)}
+                 "train_pairs": len(train_set), "val_pairs": len(val_set),
+                 "corpus": corpus_identity(data_root)}
     metadata = {"data": data_info, "train_config": train_config.to_dict(),
                 "command": list(command) if command else None}
 
