@@ -295,7 +295,8 @@ def test_keep_going_does_not_stop_at_the_boundary() -> None:
     more = dataclasses.replace(walk, reference=Reference.KEEP_GOING)
     motion = animate(walk, more)
     speed = np.linalg.norm(np.diff(motion.joints[:, 0, [0, 2]], axis=0), axis=-1) * skeleton.FPS
-    assert speed[75:85].min() > 0.6  # still walking through frame 80
+    # Still walking through frame 80 (the pelvis slows over each stance, so over a whole step).
+    assert np.convolve(speed[70:90], np.ones(6) / 6, mode="valid").min() > 0.6
     assert displacement_along_facing(motion) == pytest.approx(5.0, abs=0.25)
     stopped = animate(walk, dataclasses.replace(walk, reference=None))
     stop_speed = np.linalg.norm(np.diff(stopped.joints[:, 0, [0, 2]], axis=0), axis=-1) * skeleton.FPS

@@ -160,8 +160,8 @@ def test_keep_going_continues_with_the_same_parameters():
     previous = _label("walk", direction=Direction.BACKWARD, distance_m=2.5, speed=Speed.SLOW, duration=100)
     resolved = resolve_reference(Reference.KEEP_GOING, previous, rng)
     assert (resolved.family, resolved.speed, resolved.direction) == ("walk", Speed.SLOW, Direction.BACKWARD)
-    # The same pace: slow backward walking is 1.2 * 0.7 * 0.6 = 0.504 m/s.
-    assert resolved.distance_m == pytest.approx(max(0.5, round(0.504 * resolved.duration / 20 / 0.5) * 0.5))
+    # The same pace: slow backward walking is 1.15 * 0.7 * 0.6 = 0.483 m/s.
+    assert resolved.distance_m == pytest.approx(max(0.5, round(0.483 * resolved.duration / 20 / 0.5) * 0.5))
     assert Reference.KEEP_GOING not in reference_options(_label("wave", side=Side.LEFT))
 
 

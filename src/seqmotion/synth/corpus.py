@@ -81,7 +81,7 @@ from seqmotion.synth.script import DEFAULT_SCRIPT, ScriptConfig, sample_num_segm
 log = logging.getLogger(__name__)
 
 # Bump whenever the same seed and preset would give different files.
-GENERATOR_VERSION = "2"
+GENERATOR_VERSION = "3"
 
 SPLITS = ("train", "val", "test")
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.05, "test": 0.15}

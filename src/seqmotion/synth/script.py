@@ -133,7 +133,7 @@ _OPPOSITE = {
 }
 
 # Ground speed (m/s) at normal speed, used to give a distance that fits the duration.
-_GROUND_SPEED = {"walk": 1.2, "jog": 2.3, "run": 3.6, "tiptoe": 0.6, "walk_sideways": 0.6}
+_GROUND_SPEED = {"walk": 1.15, "jog": 2.3, "run": 3.6, "tiptoe": 0.6, "walk_sideways": 0.6}
 _SPEED_SCALE = {Speed.SLOW: 0.7, Speed.NORMAL: 1.0, Speed.FAST: 1.3}
 _BACKWARD_SCALE = 0.6  # people step shorter and slower when they cannot see where they go
 _DISTANCE_STEP_M = 0.5  # texts say "three metres", "two and a half metres"
@@ -280,7 +280,9 @@ def _sample_parameters(
         fields["angle_deg"] = angles[int(rng.choice(len(angles), p=weights))]
     if "distance_m" in params:
         assert direction is not None  # every family with a distance has a direction
-        seconds = action_frames / 20.0
+        # Starting and stopping take about 0.8 s of the segment: a distance for the whole duration
+        # made every walk hurry (1.4 m/s against 1.15 m/s in real mocap).
+        seconds = max(action_frames / 20.0 - 0.8, 0.6 * action_frames / 20.0)
         jitter = rng.uniform(0.85, 1.15)
         fields["distance_m"] = _round_distance(_ground_speed(family.name, speed, direction) * seconds * jitter)
     if "amplitude" in params:

@@ -109,9 +109,12 @@ def perform_wave(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
     cycles, when = cycles_and_timing(cue, 0.55, 0.45, 0.4)
     n = cue.frames
     amp = cue.amplitude
-    elevation = 95.0 + 10.0 * (amp - 1.0)
-    outward = arm(elevation, 15.0, 90.0, 80.0 - 28.0 * amp)
-    inward = arm(elevation, 15.0, 90.0, 80.0 + 22.0 * amp)
+    # People wave anywhere from shoulder height to high overhead, with a bent or an almost
+    # straight arm (real mocap: the wrist's peak height spreads by 0.18 m std).
+    elevation = float(rng.uniform(60.0, 160.0)) + 10.0 * (amp - 1.0)
+    bend = float(rng.uniform(55.0, 95.0))
+    outward = arm(elevation, float(rng.uniform(5.0, 30.0)), 90.0, bend - 28.0 * amp)
+    inward = arm(elevation, 15.0, 90.0, bend + 22.0 * amp)
     sway = oscillation(n, when, cycles)
     raised = outward + (inward - outward) * sway[:, None, None]
     for side in _arm_sides(cue):
@@ -123,7 +126,9 @@ def perform_raise_arms(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
     """Raise the arm(s) overhead, hold, lower; amplitude sets how high."""
     track = _start(cue)
     when = timing(cue, 0.6, 0.6, 1.2 + 0.8 * rng.random())
-    up = arm(min(178.0, 150.0 * cue.amplitude), 25.0, 0.0, 8.0)
+    # Anything from a raise to shoulder height to straight overhead (see perform_wave).
+    up = arm(min(178.0, float(rng.uniform(95.0, 178.0)) * cue.amplitude), float(rng.uniform(10.0, 45.0)), 0.0,
+             float(rng.uniform(4.0, 30.0)))
     for side in _arm_sides(cue):
         _move_arm(track, side, up, when.envelope(cue.frames))
     return track
@@ -282,7 +287,8 @@ def perform_touch_knees(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
     when = timing(cue, 0.8, 0.8, 1.0 + 0.6 * rng.random())
     env = when.envelope(n)
     seated = cue.start.state is BodyState.SITTING
-    pelvis_pitch, trunk = (0.0, 40.0) if seated else (50.0, 35.0)
+    # The upright spine of the rig needs more bend than a curved one to bring the hands down.
+    pelvis_pitch, trunk = (0.0, 40.0) if seated else (58.0, 40.0)
     bent = np.array(cue.start.angles)
     bent[rig.PELVIS, 0] += np.radians(pelvis_pitch)
     bent[list(rig.SPINE)] += spine_bend(trunk)

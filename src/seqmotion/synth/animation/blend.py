@@ -18,8 +18,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from seqmotion import rotations
+from seqmotion.skeleton import FPS
 from seqmotion.synth.animation import easing, ik, rig
-from seqmotion.synth.animation.style import Style, smooth_noise
+from seqmotion.synth.animation.style import Style, smooth_noise, weight_shift
 from seqmotion.synth.animation.track import SegmentTrack, place
 
 BLEND_FRAMES = 8  # 0.4 s cross-fade into every segment
@@ -107,6 +108,12 @@ def assemble(tracks: Sequence[SegmentTrack], boundaries: Sequence[int], style: S
     foot_yaw = _fade_offsets(np.concatenate([t.foot_yaw for t in placed]), seams, window)
     foot_pitch = _fade_offsets(np.concatenate([t.foot_pitch for t in placed]), seams, window)
     angles = angles + smooth_noise(style, len(yaw))
+    # Weight shifts move the pelvis over planted feet (the legs follow by IK below), so only an
+    # upright body drifts: a seated or lying one would slide on its support.
+    # Nor does a body that is getting up or down: there the pelvis has its own path to follow.
+    settled = 1.0 - np.clip(np.abs(np.gradient(easing.smooth(root[:, 1], 2.0))) * FPS / 0.08, 0.0, 1.0)
+    upright = easing.smooth(np.clip((root[:, 1] - 0.72) / 0.12, 0.0, 1.0) * settled, 3.0)
+    root = root + np.insert(weight_shift(style, len(yaw)) * upright[:, None], 1, 0.0, axis=1)
     local = np.broadcast_to(np.eye(3), (len(yaw), rig.NUM_JOINTS, 3, 3)).copy()
     # Legs come from IK below and leaves carry no bone: only the keyed joints need converting.
     local[:, _KEYED] = rig.angles_to_matrices(rig.clamp_hinges(angles)[:, _KEYED])

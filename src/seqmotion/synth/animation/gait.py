@@ -50,25 +50,30 @@ class Gait:
     lean_deg: float = 2.0
     max_step: float = 0.85  # longest step, m
     plant_at: float = 0.5  # a step lands at the rest position this far into the stance it starts
+    surge: float = 0.0  # pelvis speed modulation within a step (0.3: +-30% around the mean)
+    sway: float = 0.0  # sideways pelvis shift towards the supporting foot, m
+    # Low-pass (frames) on the foot curves; fast feet keep it short, or they slide while low.
+    foot_smoothing: float = 0.8
 
 
 GAITS: dict[str, Gait] = {
-    "walk": Gait(speed=1.15, cadence=1.75, swing=0.8, lift=0.06, heel_off_deg=50.0, plant_at=0.4),
+    "walk": Gait(speed=1.15, cadence=1.95, swing=0.8, lift=0.075, heel_off_deg=50.0, plant_at=0.4, surge=0.3,
+                 sway=0.04, foot_smoothing=1.4),
     "backward": Gait(speed=0.75, cadence=1.7, swing=0.8, lift=0.05, heel_off_deg=10.0, arm_swing_deg=10.0,
-                     lean_deg=-1.0, max_step=0.5),
+                     lean_deg=-1.0, max_step=0.5, surge=0.25, sway=0.02),
     "sideways": Gait(speed=0.6, cadence=1.6, swing=0.8, lift=0.05, heel_off_deg=5.0, arm_swing_deg=3.0,
                      max_step=0.45),
     "turn": Gait(speed=0.0, cadence=1.7, swing=0.8, lift=0.04, heel_off_deg=5.0, arm_swing_deg=4.0),
     "jog": Gait(speed=2.3, cadence=2.6, swing=1.25, lift=0.1, drop=0.05, heel_off_deg=25.0, bounce=0.03,
-                arm_swing_deg=30.0, elbow_deg=80.0, lean_deg=7.0, max_step=1.1, plant_at=0.4),
+                arm_swing_deg=30.0, elbow_deg=80.0, lean_deg=7.0, max_step=1.1, plant_at=0.4, surge=0.12, sway=0.015),
     "run": Gait(speed=3.4, cadence=2.9, swing=1.4, lift=0.16, drop=0.06, heel_off_deg=30.0, bounce=0.05,
-                arm_swing_deg=42.0, elbow_deg=90.0, lean_deg=11.0, max_step=1.5, plant_at=0.4),
+                arm_swing_deg=42.0, elbow_deg=90.0, lean_deg=11.0, max_step=1.5, plant_at=0.4, surge=0.1, sway=0.012),
     "tiptoe": Gait(speed=0.6, cadence=2.0, swing=0.7, lift=0.04, drop=0.0, heel_off_deg=0.0, heel_up_deg=38.0,
-                   arm_swing_deg=6.0, elbow_deg=45.0, lean_deg=4.0, max_step=0.4),
+                   arm_swing_deg=6.0, elbow_deg=45.0, lean_deg=4.0, max_step=0.4, surge=0.2, sway=0.015),
     "march": Gait(speed=0.0, cadence=1.8, swing=0.85, lift=0.06, knee_lift=0.26, drop=0.0, heel_off_deg=10.0,
-                  arm_swing_deg=38.0, elbow_deg=85.0, lean_deg=-2.0),
+                  arm_swing_deg=38.0, elbow_deg=85.0, lean_deg=-2.0, sway=0.03),
     "skip": Gait(speed=1.7, cadence=2.4, swing=1.2, lift=0.12, knee_lift=0.14, drop=0.03, bounce=0.08,
-                 arm_swing_deg=45.0, elbow_deg=70.0, lean_deg=3.0, max_step=0.8),
+                 arm_swing_deg=45.0, elbow_deg=70.0, lean_deg=3.0, max_step=0.8, surge=0.15, sway=0.015),
 }
 
 Heading = Callable[[np.ndarray], np.ndarray]  # travel direction (rad) after s metres
@@ -140,9 +145,12 @@ def _foot_track(n: int, lifts: np.ndarray, lands: np.ndarray, plants: np.ndarray
     u = np.where(moving, np.clip((t - lifts[index]) / (lands[index] - lifts[index]), 0.0, 1.0), 1.0)
     source = np.where(moving, index, 0)
     target = np.where(moving, index + 1, 0)
-    # Lift first, travel, then set down: the toe hardly moves while it is near the floor.
-    ease = easing.smoothstep((u - 0.12) / 0.76)[:, None]
-    arc = easing.smoothstep(u / 0.3) * easing.smoothstep((1.0 - u) / 0.3)
+    # Lift first, travel, then set down: the toe hardly moves while it is near the floor. The
+    # travel is part linear so the swing foot does not whip forward at mid-swing (real ankles
+    # peak at about 2.8x the walking speed), and C2 so the knee's jerk stays bounded.
+    travel = np.clip((u - 0.1) / 0.8, 0.0, 1.0)
+    ease = (0.6 * travel + 0.4 * easing.smootherstep(travel))[:, None]
+    arc = easing.smootherstep(u / 0.3) * easing.smootherstep((1.0 - u) / 0.3)
     toes = plants[source] + (plants[target] - plants[source]) * ease
     toes[:, 1] += gait.lift * arc + gait.knee_lift * np.sin(np.pi * u) ** 2
     yaw = plant_yaw[source] + (plant_yaw[target] - plant_yaw[source]) * ease[:, 0]
@@ -193,6 +201,7 @@ def walk_on_path(cue: Cue, gait: Gait, path: Path, start: float, end: float, ste
     n = cue.frames
     stance = poses.stance(BodyState.STANDING, cue.style)
     lifts, lands = _schedule(start, end, steps, gait.swing)
+    path = _surge(path, lifts, lands, gait)
     foot_of_step = (np.arange(steps) + (0 if first_left else 1)) % 2
     # Tiptoeing rises onto the toes before the first step and comes down after the last.
     heel_up = np.radians(gait.heel_up_deg) * easing.envelope(n, max(start - 6.0, 0.0), min(end + 6.0, n - 1.0), 6.0)
@@ -215,10 +224,51 @@ def walk_on_path(cue: Cue, gait: Gait, path: Path, start: float, end: float, ste
     flight = np.all(toes[..., 1] > rig.TOE_CLEARANCE + 0.01, axis=-1).astype(float)
     nominal = (stance.height - gait.drop * path.activity + ik.ankle_rise(heel_up)
                + gait.bounce * easing.smooth(flight, 1.5))
-    height = _pelvis_height(toes, foot_yaw, foot_pitch, path, nominal)
-    root = np.stack((path.xz[:, 0], height, path.xz[:, 1]), axis=-1)
+    swayed = _sway(path, toes, gait)
+    height = _pelvis_height(toes, foot_yaw, foot_pitch, swayed, nominal)
+    root = np.stack((swayed.xz[:, 0], height, swayed.xz[:, 1]), axis=-1)
     angles = _upper_body(cue, gait, stance, toes, path)
+    # A low-pass rounds the corners where a foot lifts and lands (the piecewise curves above are
+    # only C1 there; the knee's jerk came from them). Contacts and the pelvis are planned on the
+    # sharp curves, and a planted foot stays put.
+    toes, foot_pitch = easing.smooth(toes, gait.foot_smoothing), easing.smooth(foot_pitch, gait.foot_smoothing)
     return SegmentTrack(angles, root, path.yaw.copy(), toes, foot_yaw, foot_pitch, BodyState.STANDING, 0)
+
+
+def _surge(path: Path, lifts: np.ndarray, lands: np.ndarray, gait: Gait) -> Path:
+    """Re-time the pelvis along its path so it slows over each stance and surges between steps.
+
+    A real pelvis vaults over the planted leg: slowest at mid-stance (the middle of the other
+    foot's swing), fastest at the double support. The path's shape is unchanged; only when the
+    pelvis passes each point moves, by a time warp whose derivative is the speed factor
+    ``1 - surge * cos(phase)``.
+    """
+    if gait.surge <= 0 or len(lifts) < 2:
+        return path
+    n = len(path.yaw)
+    t = easing.frames(n)
+    mid_swing = 0.5 * (lifts + lands)
+    interval = float(np.mean(np.diff(lifts)))
+    # Phase 0 at every mid-swing, one cycle per step, interpolated between the scheduled steps.
+    phase = 2.0 * np.pi * np.interp(t, mid_swing, np.arange(len(mid_swing)),
+                                    left=np.nan, right=np.nan)
+    outside = np.isnan(phase)
+    phase[outside] = 2.0 * np.pi * (t[outside] - mid_swing[0]) / interval
+    warp = t - gait.surge * interval / (2.0 * np.pi) * np.sin(phase) * easing.smooth(path.activity, 2.0)
+    warp = np.clip(np.maximum.accumulate(warp), 0.0, n - 1.0)
+    xz = np.stack([np.interp(warp, t, path.xz[:, axis]) for axis in (0, 1)], axis=-1)
+    return Path(xz, np.interp(warp, t, path.yaw), path.activity)
+
+
+def _sway(path: Path, toes: np.ndarray, gait: Gait) -> Path:
+    """Shift the pelvis sideways towards the supporting foot (weight transfer), ``gait.sway`` metres."""
+    if gait.sway <= 0:
+        return path
+    planted = (toes[..., 1] < rig.TOE_CLEARANCE + 0.01).astype(float)
+    support = easing.smooth(planted[:, 0] - planted[:, 1], 2.5)  # +1 on the left foot alone
+    left = np.stack((np.cos(path.yaw), -np.sin(path.yaw)), axis=-1)  # the body's +X (its left) on the floor
+    shift = gait.sway * support * easing.smooth(path.activity, 2.0)
+    return Path(path.xz + shift[:, None] * left, path.yaw, path.activity)
 
 
 def _upper_body(cue: Cue, gait: Gait, stance: poses.Stance, toes: np.ndarray, path: Path) -> np.ndarray:
@@ -234,9 +284,9 @@ def _upper_body(cue: Cue, gait: Gait, stance: poses.Stance, toes: np.ndarray, pa
     angles[:, list(rig.SPINE), 0] += lean[:, None] * np.array([0.3, 0.35, 0.35])
     angles[:, rig.NECK, 0] -= 0.6 * lean
     # The pelvis turns with the leading leg and the chest turns back against it.
-    angles[:, rig.PELVIS, 1] = -np.radians(4.0) * lead * activity
-    angles[:, rig.SPINE2, 1] += np.radians(3.0) * lead * activity
-    angles[:, rig.SPINE3, 1] += np.radians(2.0) * lead * activity
+    angles[:, rig.PELVIS, 1] = -np.radians(7.0) * lead * activity
+    angles[:, rig.SPINE2, 1] += np.radians(5.0) * lead * activity
+    angles[:, rig.SPINE3, 1] += np.radians(4.0) * lead * activity
     rest_elbow = np.radians(cue.style.elbow_rest_deg)
     elbow = rest_elbow + (np.radians(gait.elbow_deg) - rest_elbow) * activity
     for side, sign in ((0, 1.0), (1, -1.0)):

@@ -76,15 +76,20 @@ def _bind_directions() -> np.ndarray:
     anatomical = {
         L_HIP: (0.8, -0.6, 0.0),
         R_HIP: (-0.8, -0.6, 0.0),
-        SPINE1: (0.0, 1.0, -0.25),
-        SPINE2: (0.0, 1.0, 0.3),
-        SPINE3: (0.0, 1.0, 0.6),
-        NECK: (0.0, 1.0, 0.3),
-        HEAD: (0.0, 0.8, 0.6),
-        L_COLLAR: (0.28, 0.94, 0.15),
-        R_COLLAR: (-0.28, 0.94, 0.15),
-        L_SHOULDER: (0.95, 0.0, 0.25),
-        R_SHOULDER: (-0.95, 0.0, 0.25),
+        # An upright spine and neck as in the mean standing pose of real mocap (Bandai clips:
+        # the neck 0.9 cm behind the pelvis). The style's lean adds ~2 degrees; the previous,
+        # forward-curved chain put the neck 12 cm in front of the pelvis. The head joint stays
+        # well in front of the neck's axis so that turning the head moves it (label following
+        # sees head actions by that motion).
+        SPINE1: (0.0, 1.0, -0.12),
+        SPINE2: (0.0, 1.0, -0.1),
+        SPINE3: (0.0, 1.0, -0.08),
+        NECK: (0.0, 1.0, 0.04),
+        HEAD: (0.0, 0.85, 0.5),
+        L_COLLAR: (0.33, 0.94, 0.05),
+        R_COLLAR: (-0.33, 0.94, 0.05),
+        L_SHOULDER: (0.97, 0.0, 0.0),
+        R_SHOULDER: (-0.97, 0.0, 0.0),
     }
     for joint, direction in anatomical.items():
         directions[joint] = _unit(direction)

@@ -31,6 +31,7 @@ class Style:
     head_pitch_deg: float = 0.0  # head up (<0) or down (>0)
     noise_deg: float = 1.5  # size of the smooth wobble
     noise_seed: int = 0
+    weight_shift_m: float = 0.02  # size of the slow sideways / fore-aft drift of the pelvis when upright
     left_foot_first: bool = True  # which foot starts a gait
     reaction_frames: int = 3  # delay before an action starts
 
@@ -50,6 +51,7 @@ def sample_style(rng: np.random.Generator) -> Style:
         head_pitch_deg=float(rng.uniform(-5.0, 8.0)),
         noise_deg=float(rng.uniform(0.8, 2.2)),
         noise_seed=int(rng.integers(0, 2**31 - 1)),
+        weight_shift_m=float(rng.uniform(0.012, 0.035)),
         left_foot_first=bool(rng.integers(0, 2)),
         reaction_frames=int(rng.integers(1, 6)),
     )
@@ -57,7 +59,7 @@ def sample_style(rng: np.random.Generator) -> Style:
 
 # Joints that wobble, with a relative weight (the arms sway more than the spine).
 _NOISY_JOINTS = np.array([rig.PELVIS, *rig.SPINE, rig.NECK, *rig.COLLARS, *rig.SHOULDERS, *rig.ELBOWS])
-_NOISE_WEIGHTS = np.array([0.4, 0.6, 0.6, 0.6, 1.2, 0.5, 0.5, 1.6, 1.6, 1.6, 1.6])
+_NOISE_WEIGHTS = np.array([0.4, 0.6, 0.6, 0.6, 1.8, 0.5, 0.5, 1.6, 1.6, 1.6, 1.6])
 _KNOT_SECONDS = 1.5  # spacing of the random knots: the wobble has no faster component
 
 
@@ -77,3 +79,22 @@ def smooth_noise(style: Style, num_frames: int) -> np.ndarray:
     out = np.zeros((num_frames, rig.NUM_JOINTS, 3))
     out[:, _NOISY_JOINTS, :] = wobble * (np.radians(style.noise_deg) * _NOISE_WEIGHTS)[:, None]
     return out
+
+
+_SHIFT_KNOT_SECONDS = 1.2
+
+
+def weight_shift(style: Style, num_frames: int) -> np.ndarray:
+    """Slow horizontal pelvis drift ``(num_frames, 2)`` (x, z) in metres for ``style``.
+
+    Nobody stands still: the weight moves between the feet and the body sways over them, so
+    the trunk and head move even while only an arm acts (real mocap: 0.03-0.3 m/s p95, where a
+    corpus without this layer had 0.02). Drawn like :func:`smooth_noise`, from its own stream
+    of the style's seed.
+    """
+    rng = np.random.default_rng([style.noise_seed, 1])
+    spacing = _SHIFT_KNOT_SECONDS * FPS
+    count = int(np.ceil(num_frames / spacing)) + 2
+    knots = rng.normal(0.0, style.weight_shift_m, size=(count, 2))
+    times = (np.arange(count) - rng.uniform(0.0, 1.0)) * spacing
+    return easing.interpolate_keys(times, knots, num_frames)
