@@ -191,3 +191,27 @@ def test_realism_report_against_the_real_clips(tmp_path, corpus):
                     plot_joint_speeds([walk], [glide], tmp_path / "speeds.png"),
                     side_by_side_sheet(walk, glide, tmp_path / "sheet.png")):
         assert picture.stat().st_size > 1000
+
+
+@needs_bandai
+def test_training_mixes_an_imported_folder_with_the_corpus(tmp_path, corpus):
+    from seqmotion.cli import main
+
+    real = tmp_path / "real"
+    assert main(["data", "import-bvh", str(BANDAI / "bvh"), "--out", str(real), "--labels-from-filename",
+                 "bandai"]) == 0
+    windows = {}
+    for name, extra in (("alone", []), ("mixed", ["--extra-data", str(real)])):
+        run = tmp_path / name
+        assert main(["train", "autoencoder", "--data", str(corpus), "--preset", "tiny", "--out", str(run),
+                     "--max-steps", "2", *extra]) == 0
+        record = json.loads((run / "train_autoencoder.json").read_text())
+        windows[name] = record["data"]["train_windows"]
+        assert record["data"]["extra_data"] == ([str(real.resolve())] if extra else [])
+        assert ("--extra-data" in record["command"]) == bool(extra)
+    assert windows["mixed"] > windows["alone"]
+    # A folder that is not a dataset is refused before anything is trained.
+    assert main(["train", "autoencoder", "--data", str(corpus), "--preset", "tiny", "--out",
+                 str(tmp_path / "bad"), "--extra-data", str(tmp_path / "missing")]) == 2
+    assert main(["train", "evaluator", "--data", str(corpus), "--preset", "tiny", "--out",
+                 str(tmp_path / "ev"), "--extra-data", str(real)]) == 2

@@ -92,6 +92,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ablation.add_argument("--no-curriculum", action="store_true",
                           help="train the generator on all lengths from the start (no segmented training)")
     extension = parser.add_argument_group("extensions (not in the paper)")
+    extension.add_argument("--extra-data", type=Path, action="append", default=[], metavar="DIR",
+                           help="also train on this folder's train/val splits (repeatable): e.g. real mocap "
+                                "imported with `seqmotion data import-bvh`; the normaliser stays --data's. A "
+                                "sequential folder adds pairs, a clip folder single motions (docs/training.md)")
     extension.add_argument("--fusion-previous-words", action="store_true",
                            help="the L2G attention also reads the previous text's words (measured in "
                                 "docs/training.md; the shipped default is trained without it)")
@@ -128,7 +132,8 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--prior-ratio", args.prior_ratio is not None),
                                    ("--prior-path-scope", args.prior_path_scope is not None),
                                    ("--no-curriculum", args.no_curriculum),
-                                   ("--fusion-previous-words", args.fusion_previous_words)) if on]
+                                   ("--fusion-previous-words", args.fusion_previous_words),
+                                   ("--extra-data", bool(args.extra_data))) if on]
     if given:
         raise InputError(f"{', '.join(given)} only apply to the model stages, not to 'evaluator'")
     if args.preset not in PRESET_NAMES:
@@ -210,6 +215,8 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--max-sub-epochs", args.max_sub_epochs)):
         if value is not None:
             command += [flag, str(value)]
+    for folder in args.extra_data:
+        command += ["--extra-data", str(folder)]
     for flag, on in (("--no-l2g", args.no_l2g), ("--no-transition", args.no_transition),
                      ("--no-curriculum", args.no_curriculum), ("--fusion-previous-words", args.fusion_previous_words)):
         if on:
@@ -245,7 +252,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = trainers[args.stage](args.data, args.out, model_config, train_config, runtime=runtime,
                                       resume=args.resume, tensorboard=args.tensorboard,
-                                      command=canonical_command(args))
+                                      command=canonical_command(args), extra_data=args.extra_data)
     finally:
         teardown_runtime(runtime)
     if runtime.is_main:

@@ -443,6 +443,19 @@ def load_evaluator(folder: str | os.PathLike[str], word_features_id: str | None 
     return evaluator.eval(), normalizer, {"word_features": record["word_features"], "extra": record["extra"]}
 
 
+def export_evaluator(source: str | os.PathLike[str], target: str | os.PathLike[str], half: bool = True) -> Path:
+    """Copy a trained evaluator folder for shipping: no training state or logs, float16 weights.
+
+    Half precision halves the size (the package ships one); :func:`load_evaluator` computes in
+    float32 either way, so an exported evaluator gives the same metrics to ~1e-3 relative.
+    """
+    evaluator, normalizer, metadata = load_evaluator(source)
+    if half:
+        evaluator = evaluator.half()
+    save_evaluator(evaluator, target, normalizer, metadata["word_features"], metadata["extra"])
+    return Path(target)
+
+
 __all__ = [
     "CONTACT_DIMS",
     "EVALUATOR_CONFIG_FILE",
@@ -453,6 +466,7 @@ __all__ = [
     "MovementConvEncoder",
     "TextEncoderBiGRUCo",
     "TextMotionEvaluator",
+    "export_evaluator",
     "load_evaluator",
     "load_official_checkpoint",
     "save_evaluator",

@@ -27,10 +27,11 @@ from seqmotion.training.datasets import (
     DataFormat,
     MotionStore,
     MotionWindowDataset,
+    check_extra_data,
     check_split,
     collate_windows,
     detect_data_format,
-    load_split,
+    load_training_split,
     training_normalizer,
 )
 from seqmotion.training.distributed import Runtime
@@ -48,22 +49,26 @@ log = logging.getLogger(__name__)
 
 def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
                       train_config: AutoencoderTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
-                      tensorboard: bool = False, command: Sequence[str] | None = None) -> StageResult:
-    """Train (or resume training) the autoencoder of the model in ``run_dir`` on ``data_root``."""
+                      tensorboard: bool = False, command: Sequence[str] | None = None,
+                      extra_data: Sequence[str | os.PathLike[str]] = ()) -> StageResult:
+    """Train (or resume training) the autoencoder of the model in ``run_dir`` on ``data_root``
+    (plus the clips of every ``extra_data`` folder)."""
     started = time.perf_counter()
     runtime = runtime or single_process_runtime(train_config.device)
     run = Path(run_dir)
     data_format = detect_data_format(data_root)
     for split in ("train", "val"):
         check_split(data_root, split)
+    extra = check_extra_data(extra_data)
     prepare_model_folder(run, model_config, runtime)
     normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
-    train_set = _windows(data_root, "train", data_format, normalizer, train_config.window)
-    val_set = _windows(data_root, "val", data_format, normalizer, train_config.window)
+    train_set = _windows(data_root, "train", data_format, normalizer, train_config.window, extra)
+    val_set = _windows(data_root, "val", data_format, normalizer, train_config.window, extra)
     if len(train_set) == 0:
         raise DataFormatError(f"no training motion of {data_root} is as long as the {train_config.window}-frame window")
     data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
-                 "train_windows": len(train_set), "val_windows": len(val_set)}
+                 "train_windows": len(train_set), "val_windows": len(val_set),
+                 "extra_data": [str(e.resolve()) for e in extra]}
 
     torch.manual_seed(train_config.seed)
     model = MotionAutoencoder(model_config).to(runtime.device)
@@ -90,6 +95,6 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
 
 
 def _windows(root: str | os.PathLike[str], split: str, data_format: DataFormat, normalizer: Normalizer,
-             window: int) -> MotionWindowDataset:
-    data = load_split(root, split, data_format)
+             window: int, extra: Sequence[Path] = ()) -> MotionWindowDataset:
+    data = load_training_split(root, split, data_format, extra)
     return MotionWindowDataset(MotionStore.build(data.motions, normalizer), window)

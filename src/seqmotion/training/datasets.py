@@ -33,6 +33,7 @@ from torch.utils.data import Dataset, Subset
 
 from seqmotion.data import Caption, detect_layout, find_split_file, load_humanml3d, load_mean_std, load_sequential
 from seqmotion.data.humanml3d import FEATURE_DIR, TEXT_DIR
+from seqmotion.data.splits import read_split
 from seqmotion.errors import DataFormatError, InputError
 from seqmotion.model.generator import SegmentBatch
 from seqmotion.representation import Normalizer, feature_weighted_std
@@ -161,6 +162,57 @@ def load_split(root: str | os.PathLike[str], split: str, data_format: DataFormat
         raise DataFormatError(f"split {split!r} of {base} holds no usable motion")
     return SplitData(root=base, format=fmt, split=split, motions=motions, captions=captions, sequences=sequences,
                      references=references)
+
+
+def merge_splits(parts: Sequence[SplitData]) -> SplitData:
+    """One split made of several folders' splits, in order (the first one's root and format).
+
+    Sequences stay within their own folder, so no pair spans two datasets. The structured labels
+    survive only when every part has them.
+    """
+    if not parts:
+        raise ValueError("merge_splits needs at least one split")
+    if len(parts) == 1:
+        return parts[0]
+    motions: list[np.ndarray] = []
+    captions: list[tuple[SegmentText, ...]] = []
+    sequences: list[tuple[int, ...]] = []
+    for part in parts:
+        offset = len(motions)
+        motions.extend(part.motions)
+        captions.extend(part.captions)
+        sequences.extend(tuple(offset + i for i in seq) for seq in part.sequences)
+    labelled = all(part.has_labels for part in parts)
+    references = tuple(r for part in parts for r in part.references) if labelled else ()
+    first = parts[0]
+    return SplitData(root=first.root, format=first.format, split=first.split, motions=tuple(motions),
+                     captions=tuple(captions), sequences=tuple(sequences), references=references)
+
+
+def check_extra_data(extra: Sequence[str | os.PathLike[str]]) -> list[Path]:
+    """The ``--extra-data`` folders, each checked to hold train and val splits (before any work)."""
+    roots = [Path(p) for p in extra]
+    for root in roots:
+        if not root.is_dir():
+            raise InputError(f"--extra-data folder not found: {root}")
+        detect_data_format(root)
+        for split in ("train", "val"):
+            check_split(root, split)
+    return roots
+
+
+def load_training_split(root: str | os.PathLike[str], split: str, data_format: DataFormat | None = None,
+                        extra: Sequence[str | os.PathLike[str]] = ()) -> SplitData:
+    """``split`` of ``root`` followed by the same split of every ``extra`` folder (``--extra-data``:
+    for example real mocap imported with ``seqmotion data import-bvh``). The normaliser stays the
+    main folder's. An extra folder whose split lists nothing (a small import's val split) adds nothing."""
+    parts = [load_split(root, split, data_format)]
+    for folder in extra:
+        if read_split(find_split_file(folder, split)):
+            parts.append(load_split(folder, split))
+        else:
+            log.info("--extra-data %s: its %s split is empty", folder, split)
+    return merge_splits(parts)
 
 
 def training_normalizer(root: str | os.PathLike[str], feat_bias: float = FEAT_BIAS) -> Normalizer:

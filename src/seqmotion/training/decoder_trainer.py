@@ -59,10 +59,11 @@ from seqmotion.training.datasets import (
     MotionWindowDataset,
     PairBatch,
     SplitData,
+    check_extra_data,
     check_split,
     collate_windows,
     detect_data_format,
-    load_split,
+    load_training_split,
 )
 from seqmotion.training.distributed import Runtime
 from seqmotion.training.generator_trainer import generator_pairs, text_feature_requests
@@ -83,7 +84,8 @@ log = logging.getLogger(__name__)
 def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
                   train_config: DecoderTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
                   tensorboard: bool = False, command: Sequence[str] | None = None,
-                  text_features: FrozenTextFeatureCache | None = None) -> StageResult:
+                  text_features: FrozenTextFeatureCache | None = None,
+                  extra_data: Sequence[str | os.PathLike[str]] = ()) -> StageResult:
     """Refine (or resume refining) the decoder of the trained generator in ``run_dir`` on ``data_root``.
 
     ``text_features`` replaces the frozen text encoders the generated-code term reads (tests).
@@ -105,7 +107,8 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     if resume:
         _check_resumable(run, refined_from)
     normalizer = load_normalizer(run)
-    train_data, val_data = (load_split(data_root, split, data_format) for split in ("train", "val"))
+    extra = check_extra_data(extra_data)
+    train_data, val_data = (load_training_split(data_root, split, data_format, extra) for split in ("train", "val"))
     train_set = sequence_windows(train_data, normalizer, train_config.window)
     val_set = sequence_windows(val_data, normalizer, train_config.window)
     if len(train_set) == 0:
@@ -115,7 +118,8 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     if crossing == 0:
         log.warning("no training window of %s crosses a text boundary (single-segment clips?): the decoder is "
                     "refined on motion it never sees a transition in", data_root)
-    data_info = {"root": str(Path(data_root).resolve()), "format": data_format, "train_windows": len(train_set),
+    data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+                 "extra_data": [str(e.resolve()) for e in extra], "train_windows": len(train_set),
                  "val_windows": len(val_set), "train_windows_crossing_a_boundary": round(crossing, 4),
                  "refined_from_generator_sha256": refined_from}
 

@@ -53,11 +53,12 @@ from seqmotion.training.datasets import (
     SegmentText,
     SingleSegmentDataset,
     SplitData,
+    check_extra_data,
     check_split,
     collate_pairs,
     collate_single_as_pairs,
     detect_data_format,
-    load_split,
+    load_training_split,
     training_normalizer,
 )
 from seqmotion.training.distributed import Runtime, all_reduce_mean
@@ -216,8 +217,11 @@ def gradient_clip_groups(model: SequentialMotionGenerator) -> list[list[nn.Param
 def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
                     train_config: GeneratorTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
                     tensorboard: bool = False, command: Sequence[str] | None = None,
-                    text_features: FrozenTextFeatureCache | None = None) -> StageResult:
-    """Train (or resume training) the generator of the model in ``run_dir`` on ``data_root``.
+                    text_features: FrozenTextFeatureCache | None = None,
+                    extra_data: Sequence[str | os.PathLike[str]] = ()) -> StageResult:
+    """Train (or resume training) the generator of the model in ``run_dir`` on ``data_root``
+    (plus every ``extra_data`` folder: sequential folders add pairs, clip folders single segments
+    for ``--mode t2m``).
 
     Needs the autoencoder stage's ``autoencoder.safetensors`` in ``run_dir``.
     """
@@ -232,6 +236,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
         )
     for split in ("train", "val"):
         check_split(data_root, split)
+    extra = check_extra_data(extra_data)
     prepare_model_folder(run, model_config, runtime)
     ae_path = run / AUTOENCODER_FILE
     if not ae_path.is_file():
@@ -245,8 +250,9 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
                     "refuses the stale pair)", run, run)
     normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
     train_set, val_set, collate, text_pairs = generator_pairs(data_root, data_format, normalizer, model_config,
-                                                               train_config.other_side_repeats)
+                                                               train_config.other_side_repeats, extra=extra)
     data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+                 "extra_data": [str(e.resolve()) for e in extra],
                  "train_items": len(train_set), "val_items": len(val_set)}
     sentences, tokens = text_feature_requests(model_config, text_pairs)
     cache = prepare_text_features(model_config, run, runtime, sentences, tokens, text_features)
@@ -303,17 +309,20 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
 def generator_pairs(data_root: str | os.PathLike[str], data_format: DataFormat, normalizer: Normalizer,
                     config: ModelConfig, other_side_repeats: int = 1,
                     loaded: Mapping[str, SplitData] | None = None,
+                    extra: Sequence[str | os.PathLike[str]] = (),
                     ) -> tuple[PairDatasetLike, PairDatasetLike, Callable[[list], PairBatch],
                                list[tuple[SegmentText, SegmentText]]]:
     """Train / val datasets of the layout, their collate function and every (A, B) caption pair.
 
-    ``loaded`` holds splits a caller has already read (by name), so they are not read again.
+    ``loaded`` holds splits a caller has already read (by name), so they are not read again;
+    ``extra`` folders' splits are appended (their sequences stay apart: no pair spans two folders).
     """
     if data_format != "sequential" and other_side_repeats > 1:
         raise InputError("--repeat-other-side needs sequential pairs with the built-in corpus's labels")
 
     def build(split: str) -> PairDatasetLike:
-        data = loaded[split] if loaded and split in loaded else load_split(data_root, split, data_format)
+        data = (loaded[split] if loaded and split in loaded
+                else load_training_split(data_root, split, data_format, extra))
         if data_format != "sequential":
             return SingleSegmentDataset(data, normalizer, config.unit_length, config.max_segment_frames)
         # Validation keeps the data's own mix, so its loss stays comparable across runs.

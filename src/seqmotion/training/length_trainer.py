@@ -26,10 +26,11 @@ from seqmotion.training.config import LengthTrainConfig
 from seqmotion.training.datasets import (
     TextLengthBatch,
     TextLengthDataset,
+    check_extra_data,
     check_split,
     collate_text_lengths,
     detect_data_format,
-    load_split,
+    load_training_split,
     training_normalizer,
 )
 from seqmotion.training.distributed import Runtime
@@ -48,22 +49,26 @@ log = logging.getLogger(__name__)
 def train_length(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
                  train_config: LengthTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
                  tensorboard: bool = False, command: Sequence[str] | None = None,
-                 text_features: FrozenTextFeatureCache | None = None) -> StageResult:
-    """Train (or resume training) the length estimator of the model in ``run_dir`` on ``data_root``."""
+                 text_features: FrozenTextFeatureCache | None = None,
+                 extra_data: Sequence[str | os.PathLike[str]] = ()) -> StageResult:
+    """Train (or resume training) the length estimator of the model in ``run_dir`` on ``data_root``
+    (plus every ``extra_data`` folder)."""
     started = time.perf_counter()
     runtime = runtime or single_process_runtime(train_config.device)
     run = Path(run_dir)
     data_format = detect_data_format(data_root)
     for split in ("train", "val"):
         check_split(data_root, split)
+    extra = check_extra_data(extra_data)
     prepare_model_folder(run, model_config, runtime)
     folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
     unit, frames = model_config.unit_length, model_config.max_segment_frames
-    train_set = TextLengthDataset(load_split(data_root, "train", data_format), unit, frames)
-    val_set = TextLengthDataset(load_split(data_root, "val", data_format), unit, frames)
+    train_set = TextLengthDataset(load_training_split(data_root, "train", data_format, extra), unit, frames)
+    val_set = TextLengthDataset(load_training_split(data_root, "val", data_format, extra), unit, frames)
     if len(train_set) == 0:
         raise DataFormatError(f"{data_root} has no training caption with a motion of at least {unit} frames")
     data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+                 "extra_data": [str(e.resolve()) for e in extra],
                  "train_items": len(train_set), "val_items": len(val_set)}
     use_tagged = model_config.local_text_encoder == "glove"
 
