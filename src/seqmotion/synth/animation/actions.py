@@ -111,7 +111,7 @@ def perform_wave(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
     amp = cue.amplitude
     # People wave anywhere from shoulder height to high overhead, with a bent or an almost
     # straight arm (real mocap: the wrist's peak height spreads by 0.18 m std).
-    elevation = float(rng.uniform(60.0, 160.0)) + 10.0 * (amp - 1.0)
+    elevation = float(rng.uniform(50.0, 165.0)) + 10.0 * (amp - 1.0)
     bend = float(rng.uniform(55.0, 95.0))
     outward = arm(elevation, float(rng.uniform(5.0, 30.0)), 90.0, bend - 28.0 * amp)
     inward = arm(elevation, 15.0, 90.0, bend + 22.0 * amp)
