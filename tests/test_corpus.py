@@ -18,6 +18,7 @@ from seqmotion.errors import DataFormatError, InputError
 from seqmotion.representation import compute_mean_std, features_to_joints
 from seqmotion.synth.animation import animate_sequence, sample_style
 from seqmotion.synth.corpus import (
+    GENERATION_LOG_FILE,
     GENERATOR_VERSION,
     IN_PROGRESS_FILE,
     MANIFEST_FILE,
@@ -126,16 +127,9 @@ def test_totals_sum_sequences_and_report_targets():
 
 
 def _file_digests(root: Path) -> dict[str, str]:
-    """sha256 of every file under ``root``; the manifest without its (wall-time) generation entry."""
-    digests = {}
-    for path in sorted(p for p in root.rglob("*") if p.is_file()):
-        data = path.read_bytes()
-        if path.name == MANIFEST_FILE:
-            manifest = json.loads(data)
-            manifest.pop("generation")
-            data = json.dumps(manifest, sort_keys=True).encode()
-        digests[str(path.relative_to(root))] = hashlib.sha256(data).hexdigest()
-    return digests
+    """sha256 of every file under ``root`` but the run's own log (workers, wall time)."""
+    return {str(path.relative_to(root)): hashlib.sha256(path.read_bytes()).hexdigest()
+            for path in sorted(p for p in root.rglob("*") if p.is_file()) if path.name != GENERATION_LOG_FILE}
 
 
 @pytest.fixture(scope="module")
@@ -233,8 +227,8 @@ def test_concatenated_segments_recover_the_continuous_motion(tiny):
 
 def test_same_seed_gives_byte_identical_files_whatever_the_workers(tiny, tmp_path):
     out, _ = tiny
-    two = synthesize(tmp_path / "two", "tiny", seed=0, workers=2, progress=False)
-    assert two["generation"]["workers"] == 2
+    synthesize(tmp_path / "two", "tiny", seed=0, workers=2, progress=False)
+    assert json.loads((tmp_path / "two" / GENERATION_LOG_FILE).read_text())["workers"] == 2
     reference = _file_digests(out)
     assert len(reference) > 500  # every sample, clip, split and statistic file
     assert _file_digests(tmp_path / "two") == reference

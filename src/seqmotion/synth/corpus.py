@@ -12,11 +12,12 @@
         new_joint_vecs/<name>_C00k.npy, new_joints/<name>_C00k.npy, texts/<name>_C00k.txt
         ('caption#tokens#0.0#0.0'), train/val/test.txt, Mean.npy, Std.npy
     manifest.json                    what was generated and how plausible it is (written last)
+    generation.json                  workers and wall time of the run that wrote it
 
 Reproducibility: sequence ``i`` draws from its own ``SeedSequence`` (child ``i`` of the
 seed's sequence stream) and its script, motion and text each from a sub-stream of it, so the
 output is byte-identical for a seed whatever the number of workers, and changing the
-animation never changes the script or the texts. Only the manifest's ``generation`` entry
+animation never changes the script or the texts, manifest included. Only ``generation.json``
 (wall time, workers) differs between runs.
 
 Features are computed ONCE over each whole continuous sequence and then sliced at the segment
@@ -82,6 +83,7 @@ log = logging.getLogger(__name__)
 
 # Bump whenever the same seed and preset would give different files.
 GENERATOR_VERSION = "3"
+GENERATION_LOG_FILE = "generation.json"
 
 SPLITS = ("train", "val", "test")
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.05, "test": 0.15}
@@ -365,12 +367,16 @@ def synthesize(
     for root in (out, out / HUMANML3D_DIR):
         write_mean_std(root, mean, std)
     manifest = build_manifest(records, spec, seed)
-    manifest["generation"] = {"workers": workers, "wall_time_s": round(time.perf_counter() - started, 2)}
+    # How this run went (workers, wall time) differs between runs of one corpus: it goes to its
+    # own file, so that the manifest, like every other file, is the same bytes for the same seed.
+    generation = {"workers": workers, "wall_time_s": round(time.perf_counter() - started, 2)}
+    with atomic_write(out / GENERATION_LOG_FILE) as handle:
+        handle.write(json.dumps(generation, indent=2) + "\n")
     with atomic_write(out / MANIFEST_FILE) as handle:
         handle.write(json.dumps(manifest, indent=2) + "\n")
     (out / IN_PROGRESS_FILE).unlink()
     log.info("wrote %d sequences (%.2f h) to %s in %.1f s", len(records), manifest["duration"]["hours"], out,
-             manifest["generation"]["wall_time_s"])
+             generation["wall_time_s"])
     return manifest
 
 
