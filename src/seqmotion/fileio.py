@@ -71,17 +71,101 @@ def save_npy(path: str | os.PathLike[str], array: np.ndarray) -> None:
         np.save(handle, np.asarray(array), allow_pickle=False)
 
 
-def load_npy(path: str | os.PathLike[str]) -> np.ndarray:
-    """Load a ``.npy`` file without pickles, with a clear error for missing or bad files."""
+_NPY_MAGIC = b"\x93NUMPY"
+_SIGNATURES = ((b"PK\x03\x04", "a zip archive (an .npz written by np.savez?): save one array with np.save"),
+               (b"PK\x05\x06", "an empty zip archive"),
+               (b"\x80", "a Python pickle, which seqmotion never loads"),
+               (b"\x89HDF", "an HDF5 file"))
+
+
+def _what_file_is(head: bytes) -> str:
+    """A short description of a file that is not a .npy array, from its first bytes."""
+    for signature, description in _SIGNATURES:
+        if head.startswith(signature):
+            return description
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError:
+        return "not a .npy array (unknown binary format)"
+    return "a text file, not a .npy array"
+
+
+def read_npy_header(path: str | os.PathLike[str]) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype a ``.npy`` file declares, checked against the file's real size.
+
+    Nothing is allocated: a header that claims more data than the file holds (or a zip, a
+    pickle or a text file under a .npy name) is refused with a message naming what it is.
+    """
     p = Path(path)
     if not p.exists():
         raise DataFormatError(f"file not found: {p}")
     if p.is_dir():
         raise DataFormatError(f"expected a .npy file but {p} is a directory")
     try:
+        with p.open("rb") as handle:
+            head = handle.read(len(_NPY_MAGIC))
+            if head != _NPY_MAGIC:
+                raise DataFormatError(f"{p} is {_what_file_is(head + handle.read(64))}")
+            handle.seek(0)
+            version = np.lib.format.read_magic(handle)
+            if version == (1, 0):
+                shape, _fortran, dtype = np.lib.format.read_array_header_1_0(handle)
+            else:
+                shape, _fortran, dtype = np.lib.format.read_array_header_2_0(handle)
+            offset = handle.tell()
+    except (ValueError, OSError, EOFError) as exc:
+        raise DataFormatError(f"cannot read {p} as a .npy array: {exc}") from exc
+    if dtype.hasobject:
+        raise DataFormatError(f"{p} holds Python objects (a pickle inside a .npy), which seqmotion never loads")
+    if dtype.kind not in "biuf":
+        raise DataFormatError(f"{p} holds {dtype} values; seqmotion reads real numbers only")
+    expected = int(np.prod(shape, dtype=np.float64)) * dtype.itemsize
+    actual = p.stat().st_size - offset
+    if expected != actual:
+        raise DataFormatError(f"{p} declares shape {tuple(shape)} ({expected:,} bytes of data) but holds "
+                              f"{actual:,}: the file is truncated or its header is wrong")
+    return tuple(int(n) for n in shape), dtype
+
+
+def load_npy(path: str | os.PathLike[str]) -> np.ndarray:
+    """Load a ``.npy`` file without pickles, with a clear error for missing or bad files.
+
+    The header is checked against the file size first (:func:`read_npy_header`), so a file
+    cannot make the loader allocate more than it holds.
+    """
+    p = Path(path)
+    read_npy_header(p)
+    try:
         return np.load(p, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
         raise DataFormatError(f"cannot read {p} as a .npy array: {exc}") from exc
+
+
+def check_output_location(path: str | os.PathLike[str], kind: str) -> Path:
+    """Refuse an output ``path`` (``kind`` "file" or "folder") that cannot be written, before any work.
+
+    It must not be the wrong kind of thing, must not lie below a file, and the nearest existing
+    folder must accept a new file (tried for real, so read-only mounts and /proc are caught).
+    """
+    if kind not in ("file", "folder"):
+        raise ValueError(f"kind must be 'file' or 'folder', got {kind!r}")
+    p = Path(path)
+    if p.exists():
+        if kind == "folder" and not p.is_dir():
+            raise InputError(f"output {p} is a file, not a folder")
+        if kind == "file" and p.is_dir():
+            raise InputError(f"output {p} is a folder, not a file")
+    probe = p if kind == "folder" and p.is_dir() else p.parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(f"output {p} lies below {probe}, which is a file")
+    try:
+        with tempfile.NamedTemporaryFile(dir=probe, prefix=".seqmotion-probe-"):
+            pass
+    except OSError as exc:
+        raise InputError(f"cannot write output {p}: {probe} is not writable ({exc.strerror or exc})") from None
+    return p
 
 
 def check_joints(joints: np.ndarray, name: str = "joints", min_frames: int = 1) -> np.ndarray:

@@ -14,6 +14,7 @@ import argparse
 import logging
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from seqmotion import __version__
 from seqmotion.errors import SeqmotionError
@@ -24,10 +25,18 @@ log = logging.getLogger("seqmotion")
 _COMMAND_MODULES = ("convert", "render", "data", "train", "generate", "actions", "evaluate", "experiments", "demo")
 
 
+class _OneLineErrors(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (and a pointer to --help), like every
+    other error of the command line; sub-command parsers inherit it."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     import importlib
 
-    parser = argparse.ArgumentParser(
+    parser = _OneLineErrors(
         prog="seqmotion",
         description="Sequential texts to one continuous human motion (HumanML3D format, SMPL 22 joints, 20 fps).",
     )
@@ -45,6 +54,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def check_outputs(args: argparse.Namespace) -> None:
+    """Every declared output path (:func:`seqmotion.cli.options.declare_outputs`) is writable."""
+    from seqmotion.fileio import check_output_location
+
+    for dest, kind in (getattr(args, "output_kinds", None) or {}).items():
+        value = getattr(args, dest)
+        for path in value if isinstance(value, list) else [value]:
+            if path is not None:
+                check_output_location(path, kind)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -54,9 +74,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         stream=sys.stderr,
     )
     try:
+        check_outputs(args)
         result = args.func(args)
     except SeqmotionError as exc:
         print(f"seqmotion {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        # The file system refused something the checks above could not foresee (a disk that
+        # filled up, a folder removed meanwhile): one line, like any other error of the user's.
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"seqmotion {args.command}: error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"seqmotion {args.command}: interrupted", file=sys.stderr)

@@ -105,7 +105,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("input", type=Path, help="features (T, 263) or joints (T, 22, 3) .npy, or a .bvh file")
-    add_output(parser, help_text="output file: .npy, .bvh or .json")
+    add_output(parser, "file", help_text="output file: .npy, .bvh or .json")
     parser.add_argument("--method", choices=("ric", "rot"), default="ric",
                         help="joint recovery from features: root-relative positions (ric, default) or FK of rotations")
     parser.add_argument(

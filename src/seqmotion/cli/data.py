@@ -28,7 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "HumanML3D-layout copy of every segment, Mean/Std of the train split and manifest.json. "
         "The same seed and preset give byte-identical files whatever --workers is.",
     )
-    add_output(synth, help_text="folder to write the corpus into (new or empty)")
+    add_output(synth, "folder", help_text="folder to write the corpus into (new or empty)")
     synth.add_argument("--preset", default="default",
                        help="corpus size: default (~5,400 sequences, ~20 h) or tiny (~40 sequences, for tests)")
     add_seed(synth)
@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     preview.add_argument("corpus", type=Path, metavar="DIR", help="corpus folder (written by 'data synth')")
     preview.add_argument("--num", type=positive_int, default=3, help="number of sequences (default 3)")
     add_seed(preview)
-    add_output(preview, required=False, help_text="folder for the drawings (default: DIR/preview)")
+    add_output(preview, "folder", required=False, help_text="folder for the drawings (default: DIR/preview)")
     mocap = actions.add_parser(
         "import-bvh",
         help="import BVH motion capture as a HumanML3D-layout training set",
@@ -52,7 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "file names), train/val/test splits and Mean/Std of the train clips.",
     )
     mocap.add_argument("inputs", nargs="+", metavar="FILE_OR_DIR", help="BVH files or folders of them")
-    add_output(mocap, help_text="new folder to write the training set into")
+    add_output(mocap, "folder", help_text="new folder to write the training set into")
     mocap.add_argument("--labels-from-filename", default=None, metavar="PATTERN",
                        help="regular expression with named groups matched against each file name (without "
                        "extension), or 'bandai' for dataset-<n>_<content>_<style>_<take>")
@@ -73,7 +73,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     realism.add_argument("--reference", type=Path, required=True, metavar="REAL_DIR",
                          help="real clips: joints/*.npy (or new_joints/*.npy) with an index.json of "
                          "{name, content} records (the Bandai reference folder, or a 'data import-bvh' output)")
-    add_output(realism, help_text="folder for realism.md and the PNGs")
+    add_output(realism, "folder", help_text="folder for realism.md and the PNGs")
     realism.add_argument("--model", default=None, metavar="MODEL",
                          help="also measure this model folder's autoencoder on real and corpus clips")
     realism.add_argument("--max-sequences", type=positive_int, default=400, metavar="N",

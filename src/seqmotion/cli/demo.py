@@ -12,6 +12,7 @@ import argparse
 from pathlib import Path
 
 from seqmotion.cli import generate
+from seqmotion.cli.options import declare_outputs
 from seqmotion.pretrained import DEFAULT_NAME
 
 # The paper's motivating situation: the third and fourth texts only make sense after the
@@ -41,4 +42,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--model", default=DEFAULT_NAME, help="model folder, or 'default' for the shipped model")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda (default auto)")
+    declare_outputs(parser, out="folder")
     parser.set_defaults(func=run)

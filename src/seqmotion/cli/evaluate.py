@@ -22,6 +22,7 @@ from seqmotion.cli.options import (
     add_seed,
     add_temperature,
     add_word_features,
+    declare_outputs,
     parse_named_models,
     positive_int,
 )
@@ -65,6 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_seed(parser)
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.md", help="also write the table here")
     parser.add_argument("--json", type=Path, default=None, metavar="FILE", help="write every estimate as JSON")
+    declare_outputs(parser, out="file", json="file")
     parser.set_defaults(func=run)
 
 

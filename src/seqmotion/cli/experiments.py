@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seqmotion.cli.options import add_word_features, parse_named_models, positive_int
+from seqmotion.cli.options import add_word_features, declare_outputs, parse_named_models, positive_int
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,6 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="evaluate an already trained model too, as an extra row NAME of Table 2 (repeatable)")
     tables.add_argument("--threads", type=positive_int, default=None, metavar="N", help="CPU threads for torch")
     add_word_features(tables)
+    declare_outputs(tables, out="file", work="folder")
     tables.set_defaults(func=run)
 
 

@@ -59,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Every option of ``generate`` (also what ``seqmotion demo`` parses its fixed script with)."""
     parser.add_argument("texts", nargs="*", metavar="TEXT[#SECONDS]", help="texts in order, e.g. 'walk forward#4'")
     parser.add_argument("-f", "--file", type=Path, help="script file: one TEXT[#SECONDS] per line")
-    add_output(parser, help_text="output folder (created if missing)")
+    add_output(parser, "folder", help_text="output folder (created if missing)")
     parser.add_argument("--name", default=DEFAULT_OUTPUT_NAME,
                         help=f"base name of the files (default {DEFAULT_OUTPUT_NAME})")
     parser.add_argument("--model", default=DEFAULT_NAME, help="model folder, or 'default' for the shipped model")

@@ -47,8 +47,19 @@ def add_refined_decoder(parser: argparse.ArgumentParser) -> None:
                         "has one) and decode with the generator stage's own, as the paper's model does")
 
 
-def add_output(parser: argparse.ArgumentParser, required: bool = True, help_text: str = "output path") -> None:
+def add_output(parser: argparse.ArgumentParser, kind: str, required: bool = True,
+               help_text: str = "output path") -> None:
+    """``-o/--out``, a ``kind`` ("file" or "folder") that :func:`seqmotion.cli.main` checks is
+    writable before the command does any work."""
     parser.add_argument("-o", "--out", type=Path, required=required, help=help_text)
+    declare_outputs(parser, out=kind)
+
+
+def declare_outputs(parser: argparse.ArgumentParser, **kinds: str) -> None:
+    """Name the options (by dest) that are output paths, with their kind ("file" or "folder")."""
+    declared = dict(parser.get_default("output_kinds") or {})
+    declared.update(kinds)
+    parser.set_defaults(output_kinds=declared)
 
 
 def add_fps(parser: argparse.ArgumentParser) -> None:

@@ -9,13 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
-from seqmotion.cli.options import add_fps
+from seqmotion.cli.options import add_fps, declare_outputs
 from seqmotion.errors import InputError
 from seqmotion.fileio import check_features, check_joints, load_npy
 from seqmotion.render import DEFAULT_SIZE, OUTPUT_SUFFIXES, check_output_path, render_motion
 from seqmotion.timeline import SegmentSpan
 
 log = logging.getLogger(__name__)
+MAX_FRAME_SIDE = 4096  # 4K: the largest frame an MP4 encoder commonly accepts
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -23,7 +24,11 @@ def parse_size(text: str) -> tuple[int, int]:
     width, sep, height = text.lower().partition("x")
     if not sep or not width.isdigit() or not height.isdigit():
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 640x480, got {text!r}")
-    return int(width), int(height)
+    w, h = int(width), int(height)
+    # Frames are drawn one at a time, but one frame of 100000x100000 alone would be 30 GB.
+    if not (16 <= w <= MAX_FRAME_SIDE and 16 <= h <= MAX_FRAME_SIDE):
+        raise argparse.ArgumentTypeError(f"--size sides must be 16 to {MAX_FRAME_SIDE} pixels, got {text!r}")
+    return w, h
 
 
 def parse_caption(text: str) -> SegmentSpan:
@@ -68,6 +73,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         required=True,
         help=f"output file ({', '.join(OUTPUT_SUFFIXES)}; .png is a contact sheet); repeat for several",
     )
+    declare_outputs(parser, out="file")
     parser.add_argument(
         "--captions",
         nargs="+",

@@ -62,7 +62,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "or HumanML3D folder (new_joint_vecs/, texts/, ...)")
     parser.add_argument("--preset", default="small", metavar="P",
                         help=f"model and training sizes: {', '.join(PRESET_NAMES)} (default small)")
-    add_output(parser, help_text="model folder to train into (created if needed)")
+    add_output(parser, "folder", help_text="model folder to train into (created if needed)")
     parser.add_argument("--mode", default="st2m", metavar="MODE",
                         help=f"the paper's model or a baseline: {', '.join(get_args(Mode))} (default st2m)")
     parser.add_argument("--device", default="auto", metavar="DEV",

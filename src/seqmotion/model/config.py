@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import typing
 from pathlib import Path
@@ -37,6 +38,9 @@ Mode = Literal["st2m", "t2m", "t2m_joint", "compulsion_code"]
 GlobalTextEncoderKind = Literal["minilm", "clip"]
 LocalTextEncoderKind = Literal["minilm", "glove"]
 PriorPathScope = Literal["all", "prior_mean"]
+# No layer, table or sequence length of a real model comes near this; a config beyond it is a
+# typo or a tampered file, refused before anything is allocated.
+_MAX_SIZE = 65536
 
 PRESET_NAMES = ("paper", "small", "tiny")
 
@@ -136,6 +140,10 @@ class ModelConfig:
             value = getattr(self, f.name)
             if _FIELD_TYPES[f.name] is int and f.name != "version" and value <= 0:
                 raise InputError(f"{f.name} must be a positive integer, got {value}")
+            if _FIELD_TYPES[f.name] is int and value > _MAX_SIZE:
+                raise InputError(f"{f.name} = {value} is beyond any model seqmotion builds (at most {_MAX_SIZE})")
+            if _FIELD_TYPES[f.name] is float and not math.isfinite(value):
+                raise InputError(f"{f.name} must be a finite number, got {value}")
             if _FIELD_TYPES[f.name] is float and value < 0:
                 raise InputError(f"{f.name} must be >= 0, got {value}")
         if self.contact_dim >= self.feature_dim:
@@ -290,7 +298,13 @@ class ModelConfig:
         p = Path(path)
         if not p.is_file():
             raise CheckpointError(f"model config not found: {p}")
-        return cls.from_json(p.read_text(encoding="utf-8"))
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise CheckpointError(f"{p} is not UTF-8 text (a model_config.json is JSON): {exc}") from None
+        except OSError as exc:
+            raise CheckpointError(f"cannot read {p}: {exc.strerror or exc}") from None
+        return cls.from_json(text)
 
 
 _FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)

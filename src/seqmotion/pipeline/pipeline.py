@@ -36,7 +36,8 @@ import os
 import secrets
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -154,6 +155,27 @@ def cast_rollout_bf16(model: SequentialMotionGenerator) -> None:
     for name, child in model.named_children():
         if name != "autoencoder":
             child.to(torch.bfloat16)
+
+
+def _check_weights_fit(build: Callable[[], nn.Module], path: os.PathLike[str] | str) -> None:
+    """Compare the shapes ``build()`` would make with those the safetensors header of ``path``
+    declares, before anything is allocated: the module is built on the meta device and the file's
+    tensors are not read. A config whose sizes do not match its weights (a typo, a tampered
+    file asking for a 10^9-wide layer) is refused here instead of after a huge allocation."""
+    from safetensors import SafetensorError, safe_open
+
+    with torch.device("meta"):
+        expected = {key: tuple(value.shape) for key, value in build().state_dict().items()}
+    if not Path(path).is_file():
+        raise CheckpointError(f"weights file not found: {path}")
+    try:
+        with safe_open(str(path), framework="pt") as handle:
+            declared = {key: tuple(handle.get_slice(key).get_shape()) for key in handle.keys()}  # noqa: SIM118
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise CheckpointError(f"cannot read {path} as safetensors: {exc}") from exc
+    for key, shape in expected.items():
+        if key in declared and declared[key] != shape:
+            raise CheckpointError(f"{path}: {key} has shape {declared[key]} but model_config.json needs {shape}")
 
 
 def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> None:
@@ -385,6 +407,7 @@ class SequentialMotionPipeline:
         folder = pretrained.resolve_model_dir(model)
         config = ModelConfig.load(folder / pretrained.MODEL_CONFIG_FILE)
         normalizer = pretrained.load_normalizer(folder)
+        _check_weights_fit(lambda: SequentialMotionGenerator(config), folder / pretrained.GENERATOR_FILE)
         generator = SequentialMotionGenerator(config)
         _load_module_weights(generator, folder / pretrained.GENERATOR_FILE)
         refined = pretrained.refined_decoder_file(folder) if refined_decoder else None
@@ -392,6 +415,7 @@ class SequentialMotionPipeline:
             _load_module_weights(generator.autoencoder.decoder, refined)
         estimator = None
         if (folder / pretrained.LENGTH_FILE).is_file():
+            _check_weights_fit(lambda: LengthEstimator(config), folder / pretrained.LENGTH_FILE)
             estimator = LengthEstimator(config)
             _load_module_weights(estimator, folder / pretrained.LENGTH_FILE)
         if text_features is None:
