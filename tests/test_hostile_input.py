@@ -219,3 +219,11 @@ def test_hostile_api_input(name: str, place: dict[str, Path]) -> None:
 
 def test_the_table_is_big_enough() -> None:
     assert len(CLI_CASES) + len(API_NAMES) >= 60
+
+
+@pytest.mark.parametrize("stage", ["generator", "decoder"])
+def test_a_refused_stage_leaves_no_model_folder(stage: str, corpus: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "new-run"
+    assert main(["train", stage, "--data", str(corpus), "--preset", "tiny", "-o", str(out)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert not out.exists()

@@ -237,13 +237,13 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     for split in ("train", "val"):
         check_split(data_root, split)
     extra = check_extra_data(extra_data)
-    prepare_model_folder(run, model_config, runtime)
     ae_path = run / AUTOENCODER_FILE
-    if not ae_path.is_file():
+    if not ae_path.is_file():  # before the folder is touched: a refused run leaves nothing behind
         raise CheckpointError(
             f"{ae_path} not found: train the autoencoder into this folder first (seqmotion train autoencoder "
             f"--out {run} ...)"
         )
+    prepare_model_folder(run, model_config, runtime)
     if (run / DECODER_FILE).is_file() and runtime.is_main:
         log.warning("%s holds a decoder refined from an earlier generator; once this stage writes a new "
                     "generator, run `seqmotion train decoder --no-resume --out %s ...` again (the pipeline "
