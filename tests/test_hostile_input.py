@@ -227,3 +227,43 @@ def test_a_refused_stage_leaves_no_model_folder(stage: str, corpus: Path, tmp_pa
     assert main(["train", stage, "--data", str(corpus), "--preset", "tiny", "-o", str(out)]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_second_writer_is_refused_with_the_first_ones_pid(corpus: Path, tmp_path: Path, capsys) -> None:
+    import os
+    import subprocess
+    import sys
+
+    from seqmotion.fileio import LOCK_FILE, folder_lock
+
+    out = tmp_path / "run"
+    # The first writer is another process holding the folder's lock.
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from seqmotion.fileio import folder_lock\n"
+        f"with folder_lock({str(out)!r}, 'train autoencoder'):\n"
+        "    print('locked', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        for argv in (["train", "autoencoder", "--data", str(corpus), "--preset", "tiny", "-o", str(out)],
+                     ["data", "synth", "--preset", "tiny", "--out", str(out)]):
+            assert main(argv) == 2
+            err = capsys.readouterr().err.strip()
+            assert len(err.splitlines()) == 1 and f"pid {holder.pid}" in err
+        assert sorted(p.name for p in out.iterdir()) == [LOCK_FILE]
+    finally:
+        holder.kill()
+        holder.wait()
+    # A killed writer leaves no lock behind: the next one just takes it.
+    with folder_lock(out, "test") as locked:
+        assert locked == out and (out / LOCK_FILE).read_text().startswith(str(os.getpid()))
+    assert not (out / LOCK_FILE).exists()
+
+
+def test_generate_removes_a_killed_runs_staging_folder(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    stale = out / ".seqmotion-generate-killed"
+    stale.mkdir(parents=True)
+    (stale / "half.npy").write_bytes(b"partial")
+    assert main(["generate", "a person waves#1", "-o", str(out), "--no-video", "--seed", "0"]) == 0
+    assert not stale.exists()
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]

@@ -194,3 +194,42 @@ def check_features(features: np.ndarray, name: str = "features", min_frames: int
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} contains NaN or infinite values")
     return arr.astype(np.float64)
+
+
+LOCK_FILE = ".seqmotion.lock"
+
+
+@contextlib.contextmanager
+def folder_lock(folder: str | os.PathLike[str], command: str) -> Iterator[Path]:
+    """Hold an exclusive lock on the output ``folder`` (created if needed) while ``command`` writes.
+
+    A second writer gets one line naming the first's pid instead of interleaving with it. The
+    lock is an ``flock`` on ``LOCK_FILE`` inside the folder, so a killed writer never leaves a
+    stale lock; the file is removed on exit, and so is a folder this call created if nothing
+    else was written into it.
+    """
+    import fcntl
+
+    root = Path(folder)
+    created = not root.exists()
+    root.mkdir(parents=True, exist_ok=True)
+    lock = root / LOCK_FILE
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.read(fd, 200).decode("utf-8", "replace").strip() or "unknown"
+        os.close(fd)
+        raise InputError(f"{root} is being written by another seqmotion process (pid {holder}); wait for it "
+                         "to finish or choose another folder") from None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()} {command}".encode())
+    try:
+        yield root
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            lock.unlink()
+        os.close(fd)
+        if created:
+            with contextlib.suppress(OSError):
+                root.rmdir()  # only succeeds when the refused run left the new folder empty

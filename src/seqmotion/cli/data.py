@@ -204,9 +204,11 @@ def run(args: argparse.Namespace) -> int:
     if args.data_command == "import-bvh":
         return _import_bvh(args)
     if args.data_command == "synth":
+        from seqmotion.fileio import folder_lock
         from seqmotion.synth.corpus import synthesize
 
-        manifest = synthesize(args.out, preset=args.preset, seed=args.seed, workers=args.workers)
+        with folder_lock(args.out, "data synth"):
+            manifest = synthesize(args.out, preset=args.preset, seed=args.seed, workers=args.workers)
         counts, duration = manifest["counts"], manifest["duration"]
         print(f"{args.out}: {counts['sequences']} sequences, {counts['segments']} segments, "
               f"{duration['hours']:.2f} h, vocabulary {manifest['text']['vocabulary_size']} words")

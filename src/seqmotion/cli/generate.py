@@ -24,6 +24,7 @@ from pathlib import Path
 
 from seqmotion.cli.options import add_output, add_refined_decoder, add_resolve_references, add_seed, add_temperature
 from seqmotion.errors import InputError
+from seqmotion.fileio import folder_lock
 from seqmotion.model import ModelConfig, check_temperature
 from seqmotion.pipeline import (
     DEFAULT_TEMPERATURE,
@@ -40,6 +41,7 @@ from seqmotion.pipeline.script import plan_segments
 from seqmotion.pretrained import DEFAULT_NAME, MODEL_CONFIG_FILE, resolve_model_dir
 
 log = logging.getLogger(__name__)
+_STAGING_PREFIX = ".seqmotion-generate-"
 
 DEFAULT_OUTPUT_NAME = "motion"
 
@@ -137,8 +139,20 @@ def run(args: argparse.Namespace) -> int:
                             resolve_references=not args.no_resolve_references)
 
     created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".seqmotion-generate-", dir=out))
+    with folder_lock(out, "generate"):
+        _write_all(motions, out, name, created, args)
+    for motion, base in zip(motions, output_names(name, len(motions)), strict=True):
+        print(f"wrote {out / base}.* ({motion.num_frames} frames, {motion.seconds:.1f} s, seed {motion.seed}, "
+              f"temperature {motion.temperature:g}, {len(motion.spans)} texts)")
+    return 0
+
+
+def _write_all(motions: list, out: Path, name: str, created: bool, args: argparse.Namespace) -> None:
+    """Write every output through a staging folder, moved into ``out`` file by file at the end."""
+    # Holding the folder's lock, any staging folder left here is a killed run's: remove it.
+    for stale in out.glob(f"{_STAGING_PREFIX}*"):
+        shutil.rmtree(stale, ignore_errors=True)
+    staging = Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out))
     try:
         files = []
         for motion, base in zip(motions, output_names(name, len(motions)), strict=True):
@@ -152,8 +166,3 @@ def run(args: argparse.Namespace) -> int:
     finally:
         with contextlib.suppress(FileNotFoundError):
             shutil.rmtree(staging)
-
-    for motion, base in zip(motions, output_names(name, len(motions)), strict=True):
-        print(f"wrote {out / base}.* ({motion.num_frames} frames, {motion.seconds:.1f} s, seed {motion.seed}, "
-              f"temperature {motion.temperature:g}, {len(motion.spans)} texts)")
-    return 0

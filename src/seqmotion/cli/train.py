@@ -15,6 +15,7 @@ its own folder (``--preset paper`` is T2M's official size); it takes no model op
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 from pathlib import Path
 from typing import get_args
@@ -226,6 +227,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     # The trainers pull in the model and torch.distributed; import them only when training.
+    from seqmotion.fileio import folder_lock
     from seqmotion.training.autoencoder_trainer import train_autoencoder
     from seqmotion.training.decoder_trainer import train_decoder
     from seqmotion.training.distributed import setup_runtime, teardown_runtime
@@ -249,10 +251,13 @@ def run(args: argparse.Namespace) -> int:
     trainers = {"autoencoder": train_autoencoder, "generator": train_generator, "decoder": train_decoder,
                 "length": train_length}
     runtime = setup_runtime(args.device)
+    # Under torchrun every rank writes its share into one folder: only a single process locks it.
+    lock = folder_lock(args.out, f"train {args.stage}") if runtime.world_size == 1 else contextlib.nullcontext()
     try:
-        result = trainers[args.stage](args.data, args.out, model_config, train_config, runtime=runtime,
-                                      resume=args.resume, tensorboard=args.tensorboard,
-                                      command=canonical_command(args), extra_data=args.extra_data)
+        with lock:
+            result = trainers[args.stage](args.data, args.out, model_config, train_config, runtime=runtime,
+                                          resume=args.resume, tensorboard=args.tensorboard,
+                                          command=canonical_command(args), extra_data=args.extra_data)
     finally:
         teardown_runtime(runtime)
     if runtime.is_main:

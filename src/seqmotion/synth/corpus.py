@@ -69,7 +69,7 @@ from seqmotion.data import (
 )
 from seqmotion.data.sequential import DEFAULT_MOTION_DIR, MANIFEST_FILE, TEMPLATE_DIR, segment_file_name
 from seqmotion.errors import DataFormatError, InputError
-from seqmotion.fileio import atomic_write, save_npy, write_text
+from seqmotion.fileio import LOCK_FILE, atomic_write, save_npy, write_text
 from seqmotion.representation import compute_mean_std, features_to_joints, joints_to_features
 from seqmotion.representation.normalization import MIN_STD
 from seqmotion.skeleton import FPS
@@ -311,7 +311,7 @@ def _existing_manifest(out_dir: Path, config: dict[str, Any]) -> dict[str, Any] 
                              "rerun with that preset and seed to finish it, or delete the folder")
         log.info("%s holds an interrupted run with the same preset and seed: regenerating it in place", out_dir)
         return None
-    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+    if out_dir.exists() and (not out_dir.is_dir() or any(p.name != LOCK_FILE for p in out_dir.iterdir())):
         raise InputError(f"{out_dir} exists and is not an empty folder or a corpus; choose a new --out")
     return None
 
