@@ -466,3 +466,25 @@ def test_glove_word_features_split_t2m_rows(tmp_path):
         build_word_features("glove")
     with pytest.raises(InputError, match="minilm"):
         build_word_features("fasttext")  # type: ignore[arg-type]
+
+
+def test_the_shipped_evaluator_matches_the_default_corpus_and_tells_texts_apart(corpus):
+    """Deliverable: `seqmotion evaluate --data CORPUS` works on a fresh corpus without training."""
+    from seqmotion.evaluation.evaluator import load_evaluator
+    from seqmotion.evaluation.protocol import EvaluatorEmbedder, Protocol, ProtocolConfig, load_test_pairs
+    from seqmotion.evaluation.word_features import build_word_features
+    from seqmotion.pretrained import default_evaluator_dir
+    from seqmotion.synth.corpus import GENERATOR_VERSION
+    from seqmotion.training.datasets import training_normalizer
+
+    words = build_word_features("minilm")
+    evaluator, normalizer, metadata = load_evaluator(default_evaluator_dir(), words.identifier)
+    assert metadata["extra"]["data"]["corpus"] == {"generator_version": GENERATOR_VERSION, "preset": "default",
+                                                   "seed": 0}
+    # On a freshly generated corpus (the tiny preset: other sequences than the evaluator saw in
+    # training), real motions are matched to their own texts far above chance (1 in 32).
+    pairs = load_test_pairs(str(corpus), "train", min_pairs=32)
+    protocol = Protocol(pairs, EvaluatorEmbedder(evaluator, normalizer, words), training_normalizer(corpus),
+                        ProtocolConfig(replications=1))
+    real = protocol.evaluate_real()
+    assert real["top1"].mean >= 0.3, real["top1"].mean
