@@ -267,3 +267,13 @@ def test_generate_removes_a_killed_runs_staging_folder(tmp_path: Path) -> None:
     assert main(["generate", "a person waves#1", "-o", str(out), "--no-video", "--seed", "0"]) == 0
     assert not stale.exists()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_resuming_with_another_seed_is_refused(corpus: Path, tmp_path: Path, capsys) -> None:
+    run = tmp_path / "run"
+    base = ["train", "autoencoder", "--data", str(corpus), "--preset", "tiny", "-o", str(run)]
+    assert main([*base, "--max-steps", "2"]) == 0
+    assert main([*base, "--max-steps", "4", "--seed", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len([line for line in err if "error" in line]) == 1 and "--seed 0" in err[-1]
+    assert main([*base, "--max-steps", "4", "--seed", "1", "--no-resume"]) == 0

@@ -163,6 +163,12 @@ class TrainingLoop:
                 f"cannot resume from {self.state_path} (it was written for another model or optimiser): {exc}; "
                 "pass --no-resume to start over"
             ) from exc
+        # A state saved before the seed was recorded has none: it resumes as before.
+        if saved.get("seed", self.config.seed) != self.config.seed:
+            raise CheckpointError(
+                f"{self.state_path} was trained with --seed {saved['seed']}, not {self.config.seed}: resume with "
+                "the same seed, or pass --no-resume to start over"
+            )
         self.scaler.load_state_dict(saved["scaler"])
         counters = saved["counters"]
         self.state = LoopState(step=int(counters["step"]), epoch=int(counters["epoch"]),
@@ -196,6 +202,7 @@ class TrainingLoop:
             "counters": {"step": self.state.step, "epoch": self.state.epoch,
                          "batch_in_epoch": self.state.batch_in_epoch, "elapsed_s": self.state.elapsed_s},
             "extra": dict(self.state.extra),
+            "seed": self.config.seed,
         }
         if self.runtime.device.type == "cuda":
             saved["rng_cuda"] = torch.cuda.get_rng_state(self.runtime.device)
