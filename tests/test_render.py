@@ -253,3 +253,27 @@ def test_cli_rejects_malformed_captions(tmp_path: Path, capsys: pytest.CaptureFi
     assert main(["render", str(source), "-o", str(tmp_path / "a.gif"), "--captions", "walk#0#50"]) == 2
     assert "past the motion" in capsys.readouterr().err
     assert not (tmp_path / "a.gif").exists()
+
+
+def test_mp4_memory_does_not_grow_with_the_number_of_frames(tmp_path, golden_joints):
+    import tracemalloc
+
+    peaks = {}
+    for frames in (40, 160):
+        joints = np.concatenate([golden_joints] * (frames // len(golden_joints) + 1))[:frames]
+        tracemalloc.start()
+        render_motion(joints, [tmp_path / f"clip{frames}.mp4"], size=SMALL)
+        peaks[frames] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    frame_bytes = SMALL[0] * SMALL[1] * 3
+    # Streaming: 4x the frames must not hold 120 more frames; a buffered render would.
+    assert peaks[160] - peaks[40] < 30 * frame_bytes, peaks
+
+
+def test_long_gif_is_refused_before_drawing(tmp_path, golden_joints):
+    from seqmotion.render.encode import MAX_GIF_FRAMES
+
+    joints = np.repeat(golden_joints[:1], MAX_GIF_FRAMES + 1, axis=0)
+    with pytest.raises(InputError, match="write an .mp4"):
+        render_motion(joints, [tmp_path / "long.gif"], size=SMALL)
+    assert not list(tmp_path.iterdir())

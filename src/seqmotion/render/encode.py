@@ -2,15 +2,18 @@
 
 Every writer validates first and writes through :func:`seqmotion.fileio.atomic_path`, so a bad
 argument or a failing encoder leaves no file behind. :func:`render_motion` draws the frames
-once and hands the same array to every requested output.
+once and streams each one to every requested MP4 as it is drawn, so its memory does not grow
+with the motion's length; a GIF keeps every frame (Pillow's writer does), so it is capped at
+:data:`MAX_GIF_FRAMES`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import imageio_ffmpeg
@@ -26,6 +29,7 @@ from seqmotion.render.stick_figure import (
     check_fps,
     check_size,
     draw_contact_sheet,
+    iter_frames,
     key_frames,
     render_frames,
 )
@@ -40,6 +44,7 @@ OUTPUT_SUFFIXES = (*ANIMATION_SUFFIXES, ".png")  # .png is a contact sheet
 # x264 constant-quality setting: 20 keeps thin bones crisp at a few hundred kB per clip.
 H264_CRF = "20"
 GIF_PALETTE_SAMPLES = 16  # frames pooled to build the one palette every GIF frame shares
+MAX_GIF_FRAMES = 2400  # two minutes at 20 fps, ~0.7 GB while encoding at 640x480; use MP4 beyond
 
 
 def check_output_path(path: str | os.PathLike[str], allowed: Sequence[str] = OUTPUT_SUFFIXES) -> Path:
@@ -67,6 +72,27 @@ def _check_even(width: int, height: int, path: Path) -> None:
 
 def _write_mp4(frames: np.ndarray, path: Path, fps: int) -> None:
     height, width = frames.shape[1:3]
+    _stream_mp4(iter(frames), [path], (width, height), fps)
+
+
+def _stream_mp4(frames: Iterator[np.ndarray], paths: Sequence[Path], size: tuple[int, int], fps: int) -> int:
+    """Send each frame to one encoder per path as it comes; returns the number of frames."""
+    writers = [_mp4_writer(path, size, fps) for path in paths]
+    count = 0
+    try:
+        for frame in frames:
+            contiguous = np.ascontiguousarray(frame)
+            for writer in writers:
+                writer.send(contiguous)
+            count += 1
+    finally:
+        for writer in writers:
+            writer.close()
+    return count
+
+
+def _mp4_writer(path: Path, size: tuple[int, int], fps: int):
+    width, height = size
     writer = imageio_ffmpeg.write_frames(
         str(path),
         (width, height),
@@ -80,11 +106,7 @@ def _write_mp4(frames: np.ndarray, path: Path, fps: int) -> None:
         output_params=["-crf", H264_CRF, "-preset", "fast", "-movflags", "+faststart"],
     )
     writer.send(None)  # the generator starts ffmpeg on the first send
-    try:
-        for frame in frames:
-            writer.send(np.ascontiguousarray(frame))
-    finally:
-        writer.close()
+    return writer
 
 
 def _write_gif(frames: np.ndarray, path: Path, fps: int) -> None:
@@ -182,14 +204,27 @@ def render_motion(
         if target.suffix.lower() == ".mp4":
             _check_even(width, height, target)
 
-    frames = None
-    if any(target.suffix.lower() in ANIMATION_SUFFIXES for target in targets):
-        started = time.perf_counter()
+    gifs = [t for t in targets if t.suffix.lower() == ".gif"]
+    mp4s = [t for t in targets if t.suffix.lower() == ".mp4"]
+    if gifs and len(joints) > MAX_GIF_FRAMES:
+        raise InputError(f"a GIF keeps every frame in memory; {len(joints)} frames is more than {MAX_GIF_FRAMES}: "
+                         "write an .mp4 instead")
+    started = time.perf_counter()
+    if gifs:
+        # One drawing pass feeds the GIFs (which need every frame) and the MP4s alike.
         frames = render_frames(joints, spans, (width, height), fps, view)
-        log.info("drew %d frames at %dx%d in %.2f s", len(frames), width, height, time.perf_counter() - started)
+        for target in gifs:
+            save_animation(frames, target, fps)
+        stream: Iterator[np.ndarray] = iter(frames)
+    else:
+        stream = iter_frames(joints, spans, (width, height), fps, view)
+    if mp4s:
+        with contextlib.ExitStack() as stack:
+            temporary = [stack.enter_context(atomic_path(target)) for target in mp4s]
+            _stream_mp4(stream, temporary, (width, height), fps)
+    if gifs or mp4s:
+        log.info("drew %d frames at %dx%d in %.2f s", len(joints), width, height, time.perf_counter() - started)
     for target in targets:
         if target.suffix.lower() == ".png":
             save_contact_sheet(joints, target, spans, fps=fps, view=view)
-        else:
-            save_animation(frames, target, fps)
     return targets

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -461,15 +461,29 @@ def render_frames(
     ``spans`` supply the caption of each frame and the transition marks. Returns a new
     (T, H, W, 3) uint8 array for ``size=(W, H)``; at the default size each frame is 0.9 MB.
     """
+    width, height = check_size(size)
+    frames = np.empty((len(joints), height, width, 3), dtype=np.uint8)
+    for index, frame in enumerate(iter_frames(joints, spans, size, fps, view)):
+        frames[index] = frame
+    return frames
+
+
+def iter_frames(
+    joints: np.ndarray,
+    spans: Sequence[SegmentSpan] | None = None,
+    size: Sequence[int] = DEFAULT_SIZE,
+    fps: int = FPS,
+    view: ViewConfig | None = None,
+) -> Iterator[np.ndarray]:
+    """The frames of :func:`render_frames` one at a time, for encoders that take a stream: the
+    memory then does not grow with the motion's length."""
     view = view or ViewConfig()
     width, height = check_size(size)
     scale = view.supersample
     drawer = StickFigureDrawer(joints, spans or (), (width * scale, height * scale), fps, view)
-    frames = np.empty((drawer.num_frames, height, width, 3), dtype=np.uint8)
     for frame in range(drawer.num_frames):
         image = drawer.draw_image(frame)
-        frames[frame] = np.asarray(image.reduce(scale) if scale > 1 else image)
-    return frames
+        yield np.asarray(image.reduce(scale) if scale > 1 else image)
 
 
 def key_frames(num_frames: int, spans: Sequence[SegmentSpan] = (), count: int | None = None) -> tuple[int, ...]:
