@@ -268,7 +268,8 @@ def test_interrupted_run_is_never_loadable_and_a_rerun_finishes_it(tiny, tmp_pat
     (partial / "texts" / "000003.txt").unlink()
     (partial / IN_PROGRESS_FILE).write_text(json.dumps({"generator_version": GENERATOR_VERSION,
                                                          "preset": "tiny", "seed": 0}))
-    with pytest.raises(DataFormatError, match="no split file"):
+    (partial / "texts" / ".000004.abc.tmp.txt").write_text("half a write, killed")
+    with pytest.raises(DataFormatError, match="generation was interrupted"):
         load_sequential(partial, "train")
     layout = detect_layout(partial)
     with pytest.raises(DataFormatError, match="not completely written"):
@@ -278,6 +279,7 @@ def test_interrupted_run_is_never_loadable_and_a_rerun_finishes_it(tiny, tmp_pat
         synthesize(partial, "tiny", seed=5, progress=False)
     synthesize(partial, "tiny", seed=0, progress=False)
     assert not (partial / IN_PROGRESS_FILE).exists()
+    assert not (partial / "texts" / ".000004.abc.tmp.txt").exists()  # the killed write's leftovers
     assert _file_digests(partial) == _file_digests(out)
     stranger = tmp_path / "stranger"
     stranger.mkdir()

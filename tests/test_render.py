@@ -274,6 +274,6 @@ def test_long_gif_is_refused_before_drawing(tmp_path, golden_joints):
     from seqmotion.render.encode import MAX_GIF_FRAMES
 
     joints = np.repeat(golden_joints[:1], MAX_GIF_FRAMES + 1, axis=0)
-    with pytest.raises(InputError, match="write an .mp4"):
+    with pytest.raises(InputError, match=r"write an \.mp4"):
         render_motion(joints, [tmp_path / "long.gif"], size=SMALL)
     assert not list(tmp_path.iterdir())

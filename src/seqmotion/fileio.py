@@ -47,6 +47,20 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
             tmp.unlink()
 
 
+def remove_stale_temporaries(root: str | os.PathLike[str]) -> int:
+    """Delete the temporary files a killed :func:`atomic_path` left anywhere under ``root``.
+
+    Only call it while no other writer works in ``root`` (hold :func:`folder_lock`). Returns how
+    many were removed.
+    """
+    removed = 0
+    for path in Path(root).rglob(".*.tmp*"):
+        if path.is_file() and ".tmp" in path.name:
+            path.unlink()
+            removed += 1
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | os.PathLike[str], mode: str = "w", encoding: str | None = "utf-8") -> Iterator[IO]:
     """Open a temporary file beside ``path`` for writing; rename it onto ``path`` on success."""

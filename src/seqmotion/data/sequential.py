@@ -43,6 +43,8 @@ DEFAULT_LABEL_DIR = "labels"
 TEMPLATE_DIR = "templates"
 # The built-in corpus's manifest (written by seqmotion.synth.corpus); other datasets have none.
 MANIFEST_FILE = "manifest.json"
+# Present while `seqmotion data synth` writes a corpus, removed when it has finished.
+IN_PROGRESS_FILE = ".synth_in_progress.json"
 CORPUS_IDENTITY_KEYS = ("generator_version", "preset", "seed")
 
 
@@ -206,6 +208,9 @@ def load_sequential(
     if max_len is not None and max_len <= min_len:
         raise InputError(f"max_len ({max_len}) must be greater than min_len ({min_len})")
     base = Path(root)
+    if (base / IN_PROGRESS_FILE).is_file():
+        raise DataFormatError(f"{base} is a corpus whose generation was interrupted: rerun `seqmotion data synth "
+                              f"--out {base}` with the same preset and seed to finish it")
     layout = detect_layout(base, motion_dir, text_dir, label_dir)
     names = read_split(find_split_file(base, split, split_file))
 

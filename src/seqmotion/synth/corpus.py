@@ -67,9 +67,15 @@ from seqmotion.data import (
     write_sequential_sample,
     write_split,
 )
-from seqmotion.data.sequential import DEFAULT_MOTION_DIR, MANIFEST_FILE, TEMPLATE_DIR, segment_file_name
+from seqmotion.data.sequential import (
+    DEFAULT_MOTION_DIR,
+    IN_PROGRESS_FILE,
+    MANIFEST_FILE,
+    TEMPLATE_DIR,
+    segment_file_name,
+)
 from seqmotion.errors import DataFormatError, InputError
-from seqmotion.fileio import LOCK_FILE, atomic_write, save_npy, write_text
+from seqmotion.fileio import LOCK_FILE, atomic_write, remove_stale_temporaries, save_npy, write_text
 from seqmotion.representation import compute_mean_std, features_to_joints, joints_to_features
 from seqmotion.representation.normalization import MIN_STD
 from seqmotion.skeleton import FPS
@@ -89,7 +95,6 @@ SPLITS = ("train", "val", "test")
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.05, "test": 0.15}
 HUMANML3D_DIR = "humanml3d"
 NEW_JOINTS_DIR = "new_joints"
-IN_PROGRESS_FILE = ".synth_in_progress.json"
 # Sequences per worker task: small enough to balance two workers, large enough that task
 # overhead does not matter.
 CHUNK_SIZE = 16
@@ -310,6 +315,8 @@ def _existing_manifest(out_dir: Path, config: dict[str, Any]) -> dict[str, Any] 
             raise InputError(f"{out_dir} holds an interrupted run ({_describe_config(found)}); "
                              "rerun with that preset and seed to finish it, or delete the folder")
         log.info("%s holds an interrupted run with the same preset and seed: regenerating it in place", out_dir)
+        # A killed run may have left atomic writes' temporary files; nothing else writes here now.
+        remove_stale_temporaries(out_dir)
         return None
     if out_dir.exists() and (not out_dir.is_dir() or any(p.name != LOCK_FILE for p in out_dir.iterdir())):
         raise InputError(f"{out_dir} exists and is not an empty folder or a corpus; choose a new --out")
