@@ -277,3 +277,28 @@ def test_resuming_with_another_seed_is_refused(corpus: Path, tmp_path: Path, cap
     err = capsys.readouterr().err.strip().splitlines()
     assert len([line for line in err if "error" in line]) == 1 and "--seed 0" in err[-1]
     assert main([*base, "--max-steps", "4", "--seed", "1", "--no-resume"]) == 0
+
+
+def test_motion_sequence_writers_refuse_unwritable_places(tmp_path: Path) -> None:
+    from seqmotion.pipeline import MotionSequence
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    motion = MotionSequence(np.zeros((8, 263)), np.zeros((8, 22, 3)) + np.linspace(0, 1, 22)[None, :, None],
+                            spans=())
+    for write in (lambda: motion.save_bvh(blocker / "a.bvh"), lambda: motion.save_json("/proc/seqmotion.json"),
+                  lambda: motion.save_npy(blocker / "a.npy"), lambda: motion.render(blocker / "a.mp4")):
+        with pytest.raises(SeqmotionError, match="cannot write|below"):
+            write()
+
+
+def test_numpy_scalars_are_durations_and_complex_joints_are_refused() -> None:
+    from seqmotion.errors import InputError
+    from seqmotion.fileio import check_joints
+    from seqmotion.pipeline.script import check_seconds
+
+    assert check_seconds(np.float32(2.5)) == 2.5 and check_seconds(np.int64(3)) == 3.0
+    with pytest.raises(InputError):
+        check_seconds(np.bool_(True))
+    with pytest.raises(InputError, match="real numbers"):
+        check_joints(np.zeros((4, 22, 3), dtype=np.complex128))

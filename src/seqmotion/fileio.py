@@ -189,8 +189,8 @@ def check_joints(joints: np.ndarray, name: str = "joints", min_frames: int = 1) 
         raise InputError(f"{name} must have shape (T, 22, 3), got {tuple(arr.shape)}")
     if arr.shape[0] < min_frames:
         raise InputError(f"{name} needs at least {min_frames} frames, got {arr.shape[0]}")
-    if not np.issubdtype(arr.dtype, np.number):
-        raise InputError(f"{name} must be numeric, got dtype {arr.dtype}")
+    if not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise InputError(f"{name} must hold real numbers, got dtype {arr.dtype}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} contains NaN or infinite values")
     return arr.astype(np.float64)
@@ -203,8 +203,8 @@ def check_features(features: np.ndarray, name: str = "features", min_frames: int
         raise InputError(f"{name} must have shape (T, 263), got {tuple(arr.shape)}")
     if arr.shape[0] < min_frames:
         raise InputError(f"{name} needs at least {min_frames} frames, got {arr.shape[0]}")
-    if not np.issubdtype(arr.dtype, np.number):
-        raise InputError(f"{name} must be numeric, got dtype {arr.dtype}")
+    if not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise InputError(f"{name} must hold real numbers, got dtype {arr.dtype}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} contains NaN or infinite values")
     return arr.astype(np.float64)

@@ -19,7 +19,7 @@ from seqmotion import skeleton
 from seqmotion.errors import InputError
 from seqmotion.export import save_bvh, save_web_json
 from seqmotion.export.bvh import Units
-from seqmotion.fileio import save_npy
+from seqmotion.fileio import check_output_location, save_npy
 from seqmotion.render import DEFAULT_SIZE, render_motion
 from seqmotion.representation import layout
 from seqmotion.timeline import SegmentSpan, check_spans, transition_frames
@@ -155,7 +155,9 @@ class MotionSequence:
         """
         target = Path(path)
         if target.suffix.lower() != ".npy":
+            check_output_location(target, "folder")
             target = target / f"{DEFAULT_NAME}.npy"
+        check_output_location(target, "file")
         joints_path = target.with_name(f"{target.stem}{JOINTS_SUFFIX}.npy")
         save_npy(target, self.features)
         save_npy(joints_path, self.joints)
@@ -163,11 +165,13 @@ class MotionSequence:
 
     def save_bvh(self, path: str | os.PathLike[str], units: Units = "m") -> Path:
         """Write a BVH animation of the joints (``units`` "m" or "cm")."""
+        check_output_location(path, "file")
         save_bvh(self.joints, path, fps=self.fps, units=units)
         return Path(path)
 
     def save_json(self, path: str | os.PathLike[str]) -> Path:
         """Write the web-viewer JSON (joints, skeleton and the texts' frame ranges)."""
+        check_output_location(path, "file")
         save_web_json(self.joints, path, fps=self.fps, spans=self.spans)
         return Path(path)
 
@@ -176,4 +180,6 @@ class MotionSequence:
 
         Every text is captioned over its frames and transitions are marked.
         """
+        for target in paths:
+            check_output_location(target, "file")
         return render_motion(self.joints, paths, spans=self.spans, fps=self.fps, size=size or DEFAULT_SIZE)

@@ -19,9 +19,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import os
 from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 from seqmotion import skeleton
 from seqmotion.errors import DataFormatError, InputError
@@ -68,7 +71,8 @@ def check_text(text: object) -> str:
 def check_seconds(seconds: object, text: str = "") -> float:
     """A duration as a float in [MIN_SECONDS, MAX_SECONDS_PER_TEXT]; InputError otherwise."""
     label = f" for {text!r}" if text else ""
-    if isinstance(seconds, bool) or not isinstance(seconds, int | float):
+    # numbers.Real takes NumPy scalars too (np.float32(2.5) from an array of durations).
+    if isinstance(seconds, bool | np.bool_) or not isinstance(seconds, numbers.Real):
         raise InputError(f"duration{label} must be a number of seconds, got {seconds!r}")
     value = float(seconds)
     if not math.isfinite(value):
