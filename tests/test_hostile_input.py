@@ -288,7 +288,7 @@ def test_motion_sequence_writers_refuse_unwritable_places(tmp_path: Path) -> Non
                             spans=())
     for write in (lambda: motion.save_bvh(blocker / "a.bvh"), lambda: motion.save_json("/proc/seqmotion.json"),
                   lambda: motion.save_npy(blocker / "a.npy"), lambda: motion.render(blocker / "a.mp4")):
-        with pytest.raises(SeqmotionError, match="cannot write|below"):
+        with pytest.raises(SeqmotionError, match=r"cannot write|below"):
             write()
 
 
