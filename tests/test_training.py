@@ -921,3 +921,19 @@ def test_cli_refines_the_decoder_and_records_the_command(small_data: Path, train
     record = load_json(run / "train_decoder.json")
     assert code == 0 and record["train_config"]["generated_weight"] == 0.0
     assert "train_pairs" not in record["data"] and "val_generated_total" not in record["final_metrics"]
+
+
+def test_a_resumed_run_logs_every_step_once(small_data: Path, tmp_path: Path) -> None:
+    config = dataclasses.replace(train_preset("autoencoder", "tiny"), max_steps=12, checkpoint_every=100,
+                                 log_every=1)
+    run = tmp_path / "killed"
+    train_autoencoder(small_data, run, TINY, dataclasses.replace(config, max_steps=8))
+    log_file = run / "logs" / "autoencoder_train.csv"
+    rows = read_csv_rows(log_file)
+    # What a kill after step 10 leaves: rows for steps 9 and 10, a resume state at step 8.
+    with log_file.open("a", encoding="utf-8") as handle:
+        for step in (9, 10):
+            handle.write(",".join(str(step) if c == "step" else rows[-1][c] for c in rows[0]) + "\r\n")
+    train_autoencoder(small_data, run, TINY, config)
+    steps = [int(r["step"]) for r in read_csv_rows(log_file)]
+    assert steps == list(range(1, 13))

@@ -8,6 +8,8 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
+from seqmotion.fileio import atomic_write
+
 log = logging.getLogger(__name__)
 
 
@@ -49,6 +51,23 @@ class MetricsLog:
             for key, value in row.items():
                 if isinstance(value, int | float):
                     self._writer.add_scalar(key, value, step)
+
+    def truncate_after(self, step: int) -> int:
+        """Drop the rows logged after ``step`` (a killed run's steps that a resume redoes), so a
+        resumed run's log has each step once. Returns how many rows were dropped."""
+        if self._columns is None or "step" not in self._columns or not self.path.exists():
+            return 0
+        with open(self.path, newline="", encoding="utf-8") as handle:
+            rows = list(csv.reader(handle))[1:]
+        column = self._columns.index("step")
+        kept = [row for row in rows if row and row[column].isdigit() and int(row[column]) <= step]
+        if len(kept) == len(rows):
+            return 0
+        with atomic_write(self.path) as handle:  # csv writes its own \r\n line ends either way
+            writer = csv.writer(handle)
+            writer.writerow(self._columns)
+            writer.writerows(kept)
+        return len(rows) - len(kept)
 
     def close(self) -> None:
         if self._writer is not None:

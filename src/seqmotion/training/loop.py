@@ -177,6 +177,9 @@ class TrainingLoop:
         self._elapsed_at_start = self.state.elapsed_s
         self._session_start = time.perf_counter()
         if self.runtime.is_main:
+            for metrics_log in (self.train_log, self.val_log):
+                if metrics_log is not None:
+                    metrics_log.truncate_after(self.state.step)
             torch.set_rng_state(saved["rng_cpu"])
             if self.runtime.device.type == "cuda" and "rng_cuda" in saved:
                 torch.cuda.set_rng_state(saved["rng_cuda"], self.runtime.device)
