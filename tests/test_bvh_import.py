@@ -215,3 +215,29 @@ def test_training_mixes_an_imported_folder_with_the_corpus(tmp_path, corpus):
                  str(tmp_path / "bad"), "--extra-data", str(tmp_path / "missing")]) == 2
     assert main(["train", "evaluator", "--data", str(corpus), "--preset", "tiny", "--out",
                  str(tmp_path / "ev"), "--extra-data", str(real)]) == 2
+
+
+@needs_bandai
+def test_import_joins_consecutive_clips_into_a_sequential_training_set(tmp_path):
+    from seqmotion.cli import main
+    from seqmotion.data import load_sequential
+    from seqmotion.representation import features_to_joints
+
+    out = tmp_path / "sequences"
+    assert main(["data", "import-bvh", str(BANDAI / "bvh"), "--out", str(out), "--labels-from-filename", "bandai",
+                 "--sequences", "2", "--group-by", "style"]) == 0
+    (sample,) = load_sequential(out, "train")
+    # The two "normal" clips (a kick, a walk), in name order, each with its own caption.
+    assert [s.caption.text for s in sample.segments] == ["a person kicks in a normal way",
+                                                         "a person walks in a normal way"]
+    joints = features_to_joints(np.concatenate([s.features for s in sample.segments]))
+    seam = len(sample.segments[0].features)
+    steps = np.linalg.norm(np.diff(joints, axis=0), axis=-1).max(axis=-1)
+    # No jump where the clips meet: the seam moves no joint more than the clips' own motion does.
+    assert steps[seam - 1] <= np.percentile(steps, 99) + 1e-6
+    # Fields that the names do not carry, and groups too small to join, are refused before writing.
+    base = ["data", "import-bvh", str(BANDAI / "bvh"), "--out", str(tmp_path / "bad"), "--labels-from-filename",
+            "bandai"]
+    assert main([*base, "--sequences", "2", "--group-by", "actor"]) == 2
+    assert main([*base, "--sequences", "3", "--group-by", "style"]) == 2
+    assert not (tmp_path / "bad").exists() and not list(tmp_path.glob(".bad*"))

@@ -53,6 +53,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     mocap.add_argument("inputs", nargs="+", metavar="FILE_OR_DIR", help="BVH files or folders of them")
     add_output(mocap, "folder", help_text="new folder to write the training set into")
+    mocap.add_argument("--sequences", type=positive_int, default=None, metavar="K",
+                       help="write a sequential training set instead: consecutive clips of one group (see "
+                       "--group-by) joined K at a time into continuous sequences, adjacent texts as pairs")
+    mocap.add_argument("--group-by", default="dataset,style", metavar="FIELDS",
+                       help="with --sequences: the file-name label fields whose clips may be joined "
+                       "(default dataset,style)")
     mocap.add_argument("--labels-from-filename", default=None, metavar="PATTERN",
                        help="regular expression with named groups matched against each file name (without "
                        "extension), or 'bandai' for dataset-<n>_<content>_<style>_<take>")
@@ -122,9 +128,18 @@ def _write_vocabulary(args: argparse.Namespace) -> int:
 
 def _import_bvh(args: argparse.Namespace) -> int:
     from seqmotion.data.bvh_import import JointMap
-    from seqmotion.data.mocap_import import import_bvh_folder
+    from seqmotion.data.mocap_import import import_bvh_folder, import_bvh_sequences
 
     joint_map = None if args.joint_map is None else JointMap.from_file(args.joint_map)
+    if args.sequences is not None:
+        report = import_bvh_sequences(args.inputs, args.out, args.sequences,
+                                      tuple(f.strip() for f in args.group_by.split(",") if f.strip()),
+                                      labels_pattern=args.labels_from_filename, text=args.text,
+                                      joint_map=joint_map, seed=args.seed)
+        splits = ", ".join(f"{k} {v}" for k, v in report.per_split.items())
+        print(f"{args.out}: {report.clips} clips in sequences of {args.sequences}, "
+              f"{report.frames / 20 / 60:.1f} min at 20 fps (sequences: {splits})")
+        return 0
     report = import_bvh_folder(args.inputs, args.out, labels_pattern=args.labels_from_filename, text=args.text,
                                joint_map=joint_map, seed=args.seed)
     splits = ", ".join(f"{k} {v}" for k, v in report.per_split.items())

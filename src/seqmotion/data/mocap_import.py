@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seqmotion import skeleton
 from seqmotion.data.bvh_import import BANDAI_PATTERN, JointMap, labels_from_filename, load_bvh_joints
 from seqmotion.data.humanml3d import FEATURE_DIR, write_humanml3d_clip, write_mean_std
 from seqmotion.data.splits import write_split
@@ -162,3 +163,124 @@ def import_bvh_folder(inputs: Sequence[str | os.PathLike[str]], out: str | os.Pa
         shutil.rmtree(stage, ignore_errors=True)
         raise
     return ImportReport(len(files), frames, {k: len(v) for k, v in splits.items()})
+
+
+# Sequences of consecutive clips -------------------------------------------------------------------
+
+SEAM_FRAMES = 10  # 0.5 s over which the pose jump between two joined clips is faded out
+
+
+def _facing(joints: np.ndarray) -> float:
+    """Facing angle (radians; +Z is 0, turning left increases it) of one (22, 3) pose."""
+    across = joints[skeleton.JOINT_INDEX["left_hip"]] - joints[skeleton.JOINT_INDEX["right_hip"]]
+    return float(np.arctan2(-across[2], across[0]))
+
+
+def _rotate_y(points: np.ndarray, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.array(points, dtype=np.float64, copy=True)
+    out[..., 0] = c * points[..., 0] + s * points[..., 2]
+    out[..., 2] = -s * points[..., 0] + c * points[..., 2]
+    return out
+
+
+def join_clips(clips: Sequence[np.ndarray], seam_frames: int = SEAM_FRAMES) -> tuple[np.ndarray, list[int]]:
+    """One continuous motion from clips played back to back: (T, 22, 3) joints, segment starts.
+
+    Each clip is turned and moved on the floor so that it starts facing and standing where the
+    previous one ended; what still differs (the pose) is faded out over its first
+    ``seam_frames`` frames, so the joined motion has no jump at the seams while each clip keeps
+    its own motion.
+    """
+    joined = [np.asarray(clips[0], dtype=np.float64)]
+    starts = [0]
+    for clip in clips[1:]:
+        previous = joined[-1]
+        current = np.asarray(clip, dtype=np.float64)
+        turned = _rotate_y(current, _facing(previous[-1]) - _facing(current[0]))
+        offset = previous[-1, 0] - turned[0, 0]
+        turned[..., 0] += offset[0]
+        turned[..., 2] += offset[2]
+        count = min(seam_frames, len(turned))
+        jump = previous[-1] - turned[0]  # the pose (and any height) difference left at the seam
+        weights = 1.0 - (np.arange(1, count + 1) / (count + 1.0))
+        turned[:count] += weights[:, None, None] * jump[None]
+        starts.append(starts[-1] + len(previous))
+        joined.append(turned)
+    return np.concatenate(joined), starts
+
+
+def import_bvh_sequences(inputs: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str],
+                         per_sequence: int, group_by: Sequence[str] = ("dataset", "style"),
+                         labels_pattern: str | None = "bandai", text: str = DEFAULT_TEXT,
+                         joint_map: JointMap | None = None, seed: int = 0) -> ImportReport:
+    """Import BVH files as a *sequential* training set: consecutive clips of one group joined.
+
+    Clips are grouped by the file-name labels ``group_by`` (the Bandai names carry no actor, so
+    the default groups one dataset's clips of one style: the same performance manner), sorted
+    by name within a group, and cut into sequences of ``per_sequence`` clips; each sequence is
+    joined with :func:`join_clips` and its features computed once over the whole sequence, then
+    cut at the clip boundaries (as the built-in corpus does), so the folder has adjacent text
+    pairs with real motion on both sides. The layout is the corpus's (``joint_vecs/``,
+    ``texts/``, split files, Mean/Std); splits are drawn per sequence.
+    """
+    from seqmotion.data.sequential import load_sequential, write_sequential_sample
+    from seqmotion.data.types import Segment, SequentialSample
+
+    if per_sequence < 2:
+        raise InputError(f"a sequence joins at least 2 clips, got {per_sequence}")
+    files = find_bvh_files(inputs)
+    root = Path(out)
+    if root.exists() and (not root.is_dir() or any(root.iterdir())):
+        raise InputError(f"--out {root} is not a new or empty folder")
+    pattern = PATTERNS.get(labels_pattern, labels_pattern) if labels_pattern else None
+    labels = {f: (labels_from_filename(f.stem, pattern) if pattern else {}) for f in files}
+    missing = sorted({key for key in group_by for f in files if key not in labels[f]})
+    if missing:
+        raise InputError(f"--group-by {', '.join(missing)}: not a field of the file-name labels")
+    groups: dict[tuple[str, ...], list[Path]] = {}
+    for f in files:
+        groups.setdefault(tuple(str(labels[f][key]) for key in group_by), []).append(f)
+    sequences = [members[i:i + per_sequence] for _, members in sorted(groups.items())
+                 for i in range(0, len(members) - per_sequence + 1, per_sequence)]
+    if not sequences:
+        raise InputError(f"no group has {per_sequence} clips to join (groups by {', '.join(group_by)})")
+    order = np.random.default_rng(seed).permutation(len(sequences))
+    edges = np.cumsum([fraction for _, fraction in SPLIT_FRACTIONS]) * len(sequences)
+    split_of = {int(index): next(name for (name, _), edge in zip(SPLIT_FRACTIONS, edges, strict=True) if rank < edge)
+                for rank, index in enumerate(order)}
+    stage = root.parent / f".{root.name}.importing"
+    if stage.exists():
+        shutil.rmtree(stage)
+    names: dict[str, list[str]] = {name: [] for name, _ in SPLIT_FRACTIONS}
+    frames = 0
+    try:
+        for index, members in enumerate(sequences):
+            clips = [load_bvh_joints(f, joint_map).joints for f in members]
+            joints, starts = join_clips(clips)
+            features = joints_to_features(joints).astype(np.float32)
+            ends = [*starts[1:], len(joints)]
+            segments = tuple(
+                Segment(features=features[a:b], caption=Caption(text=caption_text(text, labels[f]), tokens=()))
+                for f, a, b in zip(members, starts, ends, strict=True))
+            name = f"{index:06d}"
+            write_sequential_sample(stage, SequentialSample(name=name, segments=segments))
+            names[split_of[index]].append(name)
+            frames += len(joints)
+            log.info("%s: %s", name, " + ".join(f.stem for f in members))
+        for split, listed in names.items():
+            write_split(stage, split, listed)
+        # Statistics from the train sequences (from all of them when a tiny import has none).
+        stat_splits = ["train"] if names["train"] else [split for split, listed in names.items() if listed]
+        mean, std = compute_mean_std(np.concatenate([s.features for s in sample.segments])
+                                     for split in stat_splits for sample in load_sequential(stage, split))
+        write_mean_std(stage, mean, std)
+        records = [{"name": f"{i:06d}", "clips": [f.stem for f in members]} for i, members in enumerate(sequences)]
+        write_text(stage / INDEX_FILE, json.dumps(records, indent=1) + "\n")
+        if root.is_dir():
+            root.rmdir()
+        stage.rename(root)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    return ImportReport(sum(len(m) for m in sequences), frames, {k: len(v) for k, v in names.items()})
