@@ -178,6 +178,13 @@ def test_realism_report_against_the_real_clips(tmp_path, corpus):
     assert main(["data", "realism", str(corpus), "--reference", str(real), "--out", str(out)]) == 0
     report = (out / "realism.md").read_text()
     assert "| statistic |" in report and "nearest-frame distance" in report and "headline statistics" in report
+    # --model takes a folder with only its autoencoder trained, too (measured before the generator).
+    ae_only = tmp_path / "ae-only"
+    assert main(["train", "autoencoder", "--data", str(corpus), "--preset", "tiny", "-o", str(ae_only),
+                 "--max-steps", "2"]) == 0
+    assert main(["data", "realism", str(corpus), "--reference", str(real), "--out", str(out), "--model",
+                 str(ae_only)]) == 0
+    assert "autoencoder joint error" in (out / "realism.md").read_text()
     # A real walk varies its speed within each stride and sways; a constant-speed glide does neither.
     from seqmotion.render.realism_plots import plot_joint_speeds, plot_walk_speed, side_by_side_sheet
 

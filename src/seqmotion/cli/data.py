@@ -183,10 +183,23 @@ def _realism(args: argparse.Namespace) -> int:
     if args.model is not None:
         import torch
 
+        from seqmotion import pretrained
+        from seqmotion.model import ModelConfig
+        from seqmotion.model.autoencoder import MotionAutoencoder
         from seqmotion.pipeline import SequentialMotionPipeline
+        from seqmotion.training.checkpoint import load_weights
 
-        pipe = SequentialMotionPipeline.from_pretrained(args.model, device="cpu")
-        autoencoder, normalizer = pipe.model.autoencoder, pipe.normalizer
+        folder = pretrained.resolve_model_dir(args.model)
+        if (folder / pretrained.GENERATOR_FILE).is_file():
+            # A whole model: the autoencoder generation decodes with (its refined decoder, if any).
+            pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu")
+            autoencoder, normalizer = pipe.model.autoencoder, pipe.normalizer
+        else:
+            # A folder with only the autoencoder stage trained yet: measure that autoencoder.
+            autoencoder = MotionAutoencoder(ModelConfig.load(folder / pretrained.MODEL_CONFIG_FILE))
+            autoencoder.load_state_dict(load_weights(folder / pretrained.AUTOENCODER_FILE))
+            autoencoder.eval()
+            normalizer = pretrained.load_normalizer(folder)
 
         def encode_decode(features: np.ndarray) -> np.ndarray:
             x = torch.tensor(normalizer.normalize(features), dtype=torch.float32)[None]
