@@ -36,7 +36,7 @@ import os
 import secrets
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -173,17 +173,15 @@ def _check_weights_fit(build: Callable[[], nn.Module], path: os.PathLike[str] | 
             declared = {key: tuple(handle.get_slice(key).get_shape()) for key in handle.keys()}  # noqa: SIM118
     except (SafetensorError, OSError, ValueError) as exc:
         raise CheckpointError(f"cannot read {path} as safetensors: {exc}") from exc
+    _check_same_keys(expected, declared, path)
     for key, shape in expected.items():
-        if key in declared and declared[key] != shape:
+        if declared[key] != shape:
             raise CheckpointError(f"{path}: {key} has shape {declared[key]} but model_config.json needs {shape}")
 
 
-def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> None:
-    """Load the safetensors file ``path`` into ``module``, naming what does not fit."""
-    tensors = load_weights(path)
-    expected = module.state_dict()
-    missing = sorted(set(expected) - set(tensors))
-    unexpected = sorted(set(tensors) - set(expected))
+def _check_same_keys(expected: Mapping[str, object], found: Mapping[str, object], path: os.PathLike[str] | str) -> None:
+    missing = sorted(set(expected) - set(found))
+    unexpected = sorted(set(found) - set(expected))
     if missing or unexpected:
         parts = []
         if missing:
@@ -191,6 +189,13 @@ def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> Non
         if unexpected:
             parts.append(f"{len(unexpected)} unexpected tensor(s) such as {unexpected[0]!r}")
         raise CheckpointError(f"{path} does not match its model_config.json: {', '.join(parts)}")
+
+
+def _load_module_weights(module: nn.Module, path: os.PathLike[str] | str) -> None:
+    """Load the safetensors file ``path`` into ``module``, naming what does not fit."""
+    tensors = load_weights(path)
+    expected = module.state_dict()
+    _check_same_keys(expected, tensors, path)
     for key, value in expected.items():
         if tuple(tensors[key].shape) != tuple(value.shape):
             raise CheckpointError(
