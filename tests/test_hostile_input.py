@@ -199,12 +199,29 @@ def _api_cases(place: dict[str, Path]) -> list[tuple[str, Callable[[], object]]]
             tampered({"hidden_dim": 8192}), device="cpu")),
         ("model-config-nan", lambda: SequentialMotionPipeline.from_pretrained(
             tampered({"lambda_kl": float("nan")}), device="cpu")),
+        ("glove-pickle-declaring-a-terabyte", lambda: _glove_folder_with_a_huge_string(place["root"])),
     ]
+
+
+def _glove_folder_with_a_huge_string(root: Path) -> object:
+    """GloVe files whose 30-byte vocabulary pickle declares a 2^40-byte string."""
+    import struct
+
+    from seqmotion.model.text import GloveTokenEncoder
+
+    folder = root / "glove"
+    folder.mkdir(exist_ok=True)
+    np.save(folder / "our_vab_data.npy", np.zeros((3, 300), dtype=np.float32))
+    evil = b"\x80\x04\x8d" + struct.pack("<Q", 2**40) + b"abc."
+    (folder / "our_vab_words.pkl").write_bytes(evil)
+    (folder / "our_vab_idx.pkl").write_bytes(evil)
+    return GloveTokenEncoder(folder)
 
 
 API_NAMES = ["load-npz-named-npy", "load-text-named-npy", "load-pickle", "load-object-array", "load-lying-header",
              "load-complex", "output-below-a-file", "output-in-proc", "model-missing", "model-config-not-utf8",
-             "model-config-huge-layer", "model-config-wider-than-weights", "model-config-nan"]
+             "model-config-huge-layer", "model-config-wider-than-weights", "model-config-nan",
+             "glove-pickle-declaring-a-terabyte"]
 
 
 @pytest.mark.parametrize("name", API_NAMES)

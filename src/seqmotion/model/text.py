@@ -25,6 +25,7 @@ states at token t). The learnable initial hidden state (randn init) is kept.
 from __future__ import annotations
 
 import hashlib
+import io
 import logging
 import os
 import pickle
@@ -278,13 +279,21 @@ class _PlainDataUnpickler(pickle.Unpickler):
         raise DataFormatError(f"pickle refers to {module}.{name}; only plain lists / dicts of str and int are read")
 
 
+# T2M's vocabulary pickles are a few MB; anything far larger is not one.
+MAX_PICKLE_BYTES = 256 * 2**20
+
+
 def _load_plain_pickle(path: Path) -> object:
     if not path.is_file():
         raise DataFormatError(f"file not found: {path}")
+    size = path.stat().st_size
+    if size > MAX_PICKLE_BYTES:
+        raise DataFormatError(f"{path} is {size:,} bytes; a GloVe vocabulary pickle is at most {MAX_PICKLE_BYTES:,}")
+    # Unpickled from memory: a string that declares more bytes than the file holds is then a
+    # truncated pickle, not a 2^40-byte allocation.
     try:
-        with open(path, "rb") as handle:
-            return _PlainDataUnpickler(handle).load()
-    except (pickle.UnpicklingError, EOFError, ValueError, TypeError, IndexError) as exc:
+        return _PlainDataUnpickler(io.BytesIO(path.read_bytes())).load()
+    except (pickle.UnpicklingError, EOFError, ValueError, TypeError, IndexError, MemoryError) as exc:
         raise DataFormatError(f"cannot read {path} as a plain pickle: {exc}") from exc
 
 
