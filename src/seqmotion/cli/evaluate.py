@@ -122,6 +122,19 @@ def _check_shipped_evaluator_fits(metadata: dict, identity: dict | None) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    import contextlib
+
+    from seqmotion.fileio import folder_lock
+
+    # One evaluation writes its report folder at a time (the table and the JSON of one run).
+    folders = sorted({path.parent for path in (args.out, args.json) if path is not None})
+    with contextlib.ExitStack() as locks:
+        for folder in folders:
+            locks.enter_context(folder_lock(folder, "evaluate"))
+        return _evaluate(args)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
     import torch
 
     from seqmotion import pretrained
