@@ -1,4 +1,4 @@
-"""The SMPL 22-joint body skeleton used by HumanML3D (SPECS §1.1).
+"""The SMPL 22-joint body skeleton used by HumanML3D.
 
 Axes: +Y up, +Z forward, +X to the character's left. Lengths in metres.
 Everything here is a constant; functions that move joints live in ``representation`` and

@@ -1,6 +1,6 @@
 """T2M's text-motion matching evaluator: the networks behind R-precision, MM-Dist, FID and Diversity.
 
-Three networks map a text and a motion into one co-embedding space (SPECS §2.4):
+Three networks map a text and a motion into one co-embedding space:
 
 * :class:`TextEncoderBiGRUCo`: word vectors + POS one-hots -> BiGRU -> one embedding per text;
 * :class:`MovementConvEncoder`: normalised 263-d frames (foot contacts dropped) -> one snippet code

@@ -1,9 +1,9 @@
 """Numbers that compare generated motions with real ones: T2M's text-motion metrics, jerk and foot skating.
 
-* **Text-motion metrics** (SPECS §2.6, T2M's ``utils/metrics.py``) work on embeddings from the
+* **Text-motion metrics** (T2M's ``utils/metrics.py``) work on embeddings from the
   T2M evaluator: R-precision and matching score (MM-Dist) on batches of 32, FID, Diversity,
   MultiModality, and the 95% confidence interval over replications.
-* **Transition jerk** (SPECS §4, FlowMDM's definitions): the per-frame jerk curve, its average on
+* **Transition jerk** (FlowMDM's definitions): the per-frame jerk curve, its average on
   a window centred on each text boundary, Peak Jerk and Area Under Jerk.
 * **Foot skating ratio**: how often a foot that touches the floor slides.
 

@@ -1,7 +1,7 @@
 """The paper's evaluation protocol on adjacent test pairs, with every metric as mean ± 95% CI.
 
 A test item is an adjacent pair of segments (A, B) of the test split, cropped to 4-frame
-multiples with the boundary intact (ST2M's ``mul_data_size=2``, SPECS §0). A model generates A
+multiples with the boundary intact (ST2M's ``mul_data_size=2``). A model generates A
 from its text after "start", then B from its text after A's text and A's generated codes; the
 evaluator embeds the joined motion and the joined text. T2M-Joint generates the pair as one
 motion from "A, B"; T2M generates B without looking at A.
@@ -70,7 +70,7 @@ METRICS: tuple[tuple[str, str], ...] = (
 
 @dataclasses.dataclass(frozen=True)
 class ProtocolConfig:
-    """How many replications and samples each metric uses (defaults: the official protocol, SPECS §2.6)."""
+    """How many replications and samples each metric uses (defaults: the official protocol)."""
 
     replications: int = 20
     batch_size: int = 32  # R-precision batch: 1 match + 31 distractors

@@ -1,4 +1,4 @@
-"""Quality check of a trained model on the corpus test split (issue 4's acceptance figures).
+"""Quality check of a trained model on the corpus test split: fluency, context and label following.
 
     python -m seqmotion.evaluation.quality --model default --data CORPUS [--max-sequences N]
 

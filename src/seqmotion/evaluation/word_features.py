@@ -1,4 +1,4 @@
-"""Word vectors and POS one-hots that the evaluator's text encoder reads (SPECS §2.1).
+"""Word vectors and POS one-hots that the evaluator's text encoder reads.
 
 Each text becomes ``sos`` + up to ``max_words`` tokens + ``eos``; every token gets a word vector
 and T2M's 15-d part-of-speech one-hot. Two sources of word vectors:

@@ -17,7 +17,7 @@ Budgets:
   are far from converged: a fixed, equal budget for every variant, good for comparing them, not
   for absolute numbers.
 * ``tiny``: seconds, for tests only.
-* ``full``: the paper's sizes and recipes (SPECS §0, §2.3): the autoencoder 270 epochs, every
+* ``full``: the paper's sizes and recipes: the autoencoder 270 epochs, every
   generator the official curriculum to 196 frames, the evaluator 300 epochs, 20 replications
   with the official MultiModality sampling (100 texts × 30). Meant for a GPU (days on CPU).
 """

@@ -1,9 +1,9 @@
 """Motion autoencoder: 4 frames of HumanML3D features <-> one "motion snippet code" (paper §3.1).
 
-The paper takes this part from T2M [11] (SPECS §2.2): a 1-D convolutional encoder reads the 259
+The paper takes this part from T2M [11]: a 1-D convolutional encoder reads the 259
 non-contact dims and halves time twice, so one code covers 4 frames (196 frames -> 49 codes); a
 mirrored transposed-convolution decoder gives back all 263 dims, foot contacts included. It is
-trained first, on its own, on fixed windows (SPECS §2.3): L1 reconstruction plus a sparsity term
+trained first, on its own, on fixed windows: L1 reconstruction plus a sparsity term
 (mean |code|) and a smoothness term (L1 between consecutive codes), both weighted 0.001.
 
 Quirks of the official code that we keep: dropout sits *before* the LeakyReLU in the encoder,

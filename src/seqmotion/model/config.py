@@ -341,7 +341,7 @@ def _type_name(expected: Any) -> str:
 
 
 _PRESET_SIZES: dict[str, dict[str, int]] = {
-    # The paper's / official code's sizes (SPECS §0 and §2.2).
+    # The paper's / official code's sizes.
     "paper": {
         "ae_hidden_dim": 512, "code_dim": 512, "text_hidden_dim": 512, "att_dim": 512,
         "hidden_dim": 1024, "latent_dim": 128, "trans_layers": 4, "trans_heads": 4,

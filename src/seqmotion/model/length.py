@@ -1,6 +1,6 @@
 """Text-to-length estimator: how many 4-frame snippets a text's motion should have.
 
-T2M's ``MotionLenEstimatorBiGRU`` (SPECS §2.2, §2.3) for texts given without a duration: a BiGRU
+T2M's ``MotionLenEstimatorBiGRU`` for texts given without a duration: a BiGRU
 over the frozen token features, then Linear+LayerNorm+LeakyReLU layers halving the width, then one
 logit per class, class n = n snippets (0..max_snippets, i.e. 50 classes for 196 frames). Trained
 with cross-entropy on ``length // 4``.

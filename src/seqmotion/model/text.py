@@ -12,7 +12,7 @@ Two frozen feature extractors feed two small trainable networks:
   BiGRU (:class:`LocalTextEncoder`, T2M's ``TextEncoderBiGRU``). The default token features are
   MiniLM's frozen last-layer token states (word-piece level, [CLS] and [SEP] included, which play
   the part of T2M's sos/eos). ``glove`` reproduces T2M's inputs: 300-d GloVe vectors from T2M's
-  ``our_vab_*`` files plus the 15-d part-of-speech one-hot (SPECS §2.1).
+  ``our_vab_*`` files plus the 15-d part-of-speech one-hot.
 
 Frozen features depend only on the text, so :class:`FrozenTextFeatureCache` computes them once per
 unique text (in memory, optionally persisted as safetensors) instead of at every training step.
@@ -189,7 +189,7 @@ class ClipTextEncoder:
         return torch.cat(rows)
 
 
-# T2M's part-of-speech one-hot (SPECS §2.1): spaCy tags plus five "very important" word groups.
+# T2M's part-of-speech one-hot: spaCy tags plus five "very important" word groups.
 POS_CATEGORIES = ("VERB", "NOUN", "DET", "ADP", "NUM", "AUX", "PRON", "ADJ", "ADV",
                   "Loc_VIP", "Body_VIP", "Obj_VIP", "Act_VIP", "Desc_VIP", "OTHER")
 _VIP_WORDS = {

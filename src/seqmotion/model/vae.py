@@ -14,7 +14,7 @@ The three GRUs start from hidden states computed from the global text feature (h
 current one: it tells the model where the segment ends.
 
 Official quirks: the ST2M code uses ``tta = 49 - t`` (independent of the segment's length) where
-T2M uses the remaining length; we use the remaining length, as the issue asks, so the model knows
+T2M uses the remaining length; we use the remaining length too, so the model knows
 when to finish. T2M's prior / posterior feed the same embedded input to every stacked GRU layer;
 ours stack properly (layer l reads layer l-1's output); with the default single layer the two
 agree. μ and log σ² come from one Linear (split in two) instead of two; the function is the same.

@@ -1,4 +1,4 @@
-"""Joint positions -> HumanML3D 263-d features (``joints_to_features``), SPECS §1.3.
+"""Joint positions -> HumanML3D 263-d features (``joints_to_features``).
 
 The default reproduces HumanML3D's ``process_file`` exactly, quirks included, so features
 match published data and official checkpoints. Each quirk is named where it happens:
@@ -14,7 +14,7 @@ match published data and official checkpoints. Each quirk is named where it happ
 * QUIRK two heading frames: the root linear velocity is rotated by the *next* frame's heading,
   the local joint velocities by the *current* frame's.
 * QUIRK arm chains: the arm chains start at spine3 but their local rotations are taken
-  relative to the root heading, not to spine3's orientation (issue #119).
+  relative to the root heading, not to spine3's orientation (HumanML3D GitHub issue #119).
 
 ``clean=True`` fixes the first two (correct hip order; the whole motion is turned so its
 smoothed heading at frame 0 is the identity, so no spurious row-0 velocity). Its features are

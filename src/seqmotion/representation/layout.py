@@ -1,4 +1,4 @@
-"""Where each quantity sits in the 263-d HumanML3D feature vector (SPECS §1.3).
+"""Where each quantity sits in the 263-d HumanML3D feature vector.
 
 | slice        | size | content                                                     |
 |--------------|------|-------------------------------------------------------------|

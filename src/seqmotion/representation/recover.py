@@ -1,4 +1,4 @@
-"""HumanML3D features -> joint positions, in numpy and in torch (SPECS §1.4).
+"""HumanML3D features -> joint positions, in numpy and in torch.
 
 Two recovery paths:
 

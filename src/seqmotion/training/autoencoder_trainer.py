@@ -1,4 +1,4 @@
-"""Stage 1: the motion autoencoder on fixed windows (T2M's ``Decomp_SP001_SM001_H512``, SPECS §2.3).
+"""Stage 1: the motion autoencoder on fixed windows (T2M's ``Decomp_SP001_SM001_H512``).
 
 Every ``window``-frame window of every training motion (24 frames in the official recipe),
 L1 reconstruction + 0.001 · sparsity + 0.001 · smoothness, Adam at 1e-4, no gradient

@@ -1,7 +1,7 @@
 """How each training stage runs: optimiser settings, budget, logging; presets beside the model's.
 
 One small frozen dataclass per stage, saved as JSON in ``train_<stage>.json`` beside the
-weights. The ``paper`` presets are the official recipes (SPECS §0, §2.3); ``small`` fits the
+weights. The ``paper`` presets are the official recipes; ``small`` fits the
 stages of the shipped default into about 100 minutes on two CPU cores on the built-in corpus
 (measured, see the preset's comment); ``tiny`` runs in seconds for tests. The ``decoder``
 stage is ours (:mod:`seqmotion.training.decoder_trainer`), so no preset of it is official.
@@ -251,7 +251,7 @@ def curriculum_stages(model_config: ModelConfig, step: int = 1) -> tuple[int, ..
 
 
 _TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    # The official recipes (SPECS §2.3 and §0).
+    # The official recipes.
     "paper": {
         "autoencoder": {"lr": 1e-4, "batch_size": 128, "epochs": 270, "window": 24, "checkpoint_every": 2000},
         "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "checkpoint_every": 1000},

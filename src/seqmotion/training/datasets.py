@@ -43,7 +43,7 @@ log = logging.getLogger(__name__)
 
 DataFormat = Literal["sequential", "humanml3d"]
 
-# T2M's feature weighting (SPECS §1.5): root and contact std divided by 5, once.
+# T2M's feature weighting: root and contact std divided by 5, once.
 FEAT_BIAS = 5.0
 # The built-in corpus's label of a text that names no side and means the previous one's opposite.
 OTHER_SIDE_REFERENCE = Reference.OTHER_HAND.value
@@ -324,7 +324,7 @@ class PairBatch:
 def crop_pair(length_a: int, length_b: int, unit_length: int = 4, max_frames: int = 196) -> tuple[slice, slice]:
     """ST2M's crop of an adjacent pair to multiples of ``unit_length``, the boundary kept intact.
 
-    The remainder is cut from the *start* of A and the *end* of B (SPECS §0). A segment longer
+    The remainder is cut from the *start* of A and the *end* of B. A segment longer
     than ``max_frames`` keeps the ``max_frames`` next to the boundary: A its last frames, B its
     first (ST2M's data never exceeds 196 frames; this extends the same rule).
     """

@@ -2,7 +2,7 @@
 
 The paper evaluates with T2M's ``text_mot_match`` networks retrained on its own data, where a
 test item is an adjacent pair of segments: the motion is A followed by B (up to 2 × 196 frames)
-and the text is A's tokens followed by B's (SPECS §0, "Evaluation protocol"). This stage trains
+and the text is A's tokens followed by B's. This stage trains
 such an evaluator on the ``train`` split of any sequential dataset (the built-in corpus,
 BABEL-TEACH, STDM), validating on ``val``.
 

@@ -1,4 +1,4 @@
-"""Stage 2: the sequential generator on adjacent pairs, with ST2M's segmented training (SPECS §0, §2.3).
+"""Stage 2: the sequential generator on adjacent pairs, with ST2M's segmented training.
 
 * Data: adjacent segments (A, B) of a sequential dataset (:class:`SegmentPairDataset`); a
   HumanML3D folder trains only the single-text ``t2m`` baseline (:class:`SingleSegmentDataset`).

@@ -1,4 +1,4 @@
-"""Stage 3: the text-to-length estimator (T2M's ``length_est_bigru``, SPECS §2.3).
+"""Stage 3: the text-to-length estimator (T2M's ``length_est_bigru``).
 
 Cross-entropy between the estimator's logits and the number of 4-frame snippets of each
 caption's motion, Adam, gradient-norm clip 0.5. The frozen token features come from the same
