@@ -492,9 +492,12 @@ def test_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Path, train
 
 def test_autoencoder_resume_mid_epoch_equals_uninterrupted(small_data: Path, tmp_path: Path) -> None:
     config = dataclasses.replace(train_preset("autoencoder", "tiny"), max_steps=12, checkpoint_every=100)
-    train_autoencoder(small_data, tmp_path / "whole", TINY, config)
+    whole = train_autoencoder(small_data, tmp_path / "whole", TINY, config)
     train_autoencoder(small_data, tmp_path / "killed", TINY, dataclasses.replace(config, max_steps=5))
-    train_autoencoder(small_data, tmp_path / "killed", TINY, config)
+    resumed = train_autoencoder(small_data, tmp_path / "killed", TINY, config)
+    # The recorded means cover the whole run, the 5 steps before the kill included.
+    train_means = {k: v for k, v in whole.metrics.items() if k.startswith("train_")}
+    assert train_means and {k: resumed.metrics[k] for k in train_means} == pytest.approx(train_means, rel=1e-6)
     a = load_weights(tmp_path / "whole" / "autoencoder.safetensors")
     b = load_weights(tmp_path / "killed" / "autoencoder.safetensors")
     assert all(torch.equal(a[k], b[k]) for k in a)

@@ -72,6 +72,10 @@ def batch_size_of(batch: Any) -> int:
     return int(batch.shape[0]) if isinstance(batch, torch.Tensor) else len(batch)
 
 
+# Key of the running epoch sums in the resume state (``LoopState.extra``).
+_EPOCH_TOTALS_KEY = "epoch_totals"
+
+
 @dataclasses.dataclass
 class LoopState:
     """Counters that a checkpoint saves; ``extra`` is the stage's own (plain numbers only)."""
@@ -248,9 +252,13 @@ class TrainingLoop:
         )
         bar = tqdm(total=len(batches), initial=start, desc=description or self.stage, unit="step",
                    file=sys.stderr, leave=False, disable=not (self.runtime.is_main and self.config.progress))
-        totals: dict[str, float] = {}
+        # A resumed epoch carries on the sums of the steps done before the kill, so the epoch's
+        # means cover all of it (they are checkpointed with the state, see _carry_epoch_totals).
+        carried = self.state.extra.get(_EPOCH_TOTALS_KEY) if start > 0 else None
+        totals: dict[str, float] = dict(carried["sums"]) if carried else {}
+        steps = int(carried["steps"]) if carried else 0
         window: dict[str, float] = {}
-        window_steps, steps = 0, 0
+        window_steps = 0
         window_start = time.perf_counter()
         self.model.train()
         try:
@@ -274,14 +282,19 @@ class TrainingLoop:
                 if validation is not None and self.config.eval_every and self.state.step % self.config.eval_every == 0:
                     self.log_validation(self.evaluate(*validation))
                 if self.state.step % self.config.checkpoint_every == 0:
+                    self._carry_epoch_totals(totals, steps)
                     self.checkpoint()
         finally:
             bar.close()
         completed = self.state.batch_in_epoch >= len(batches)
         if not completed:
+            self._carry_epoch_totals(totals, steps)
             self.checkpoint()  # stopped by max_steps: keep the exact position for a resume
         return EpochResult(metrics={k: v / steps for k, v in totals.items()} if steps else {}, steps=steps,
                            completed=completed)
+
+    def _carry_epoch_totals(self, totals: Mapping[str, float], steps: int) -> None:
+        self.state.extra[_EPOCH_TOTALS_KEY] = {"steps": steps, "sums": dict(totals)}
 
     def finish_epoch(self, extra: Mapping[str, Any] | None = None) -> None:
         """End the current epoch (counters and the stage's ``extra``) and checkpoint."""
@@ -289,6 +302,7 @@ class TrainingLoop:
         self.state.batch_in_epoch = 0
         if extra is not None:
             self.state.extra = dict(extra)
+        self.state.extra.pop(_EPOCH_TOTALS_KEY, None)
         self.checkpoint()
 
     def _optimizer_step(self, batch: Any) -> dict[str, float]:
