@@ -33,7 +33,11 @@ class _Payload:
 
 @pytest.fixture()
 def place(tmp_path: Path) -> dict[str, Path]:
-    """A folder of bad inputs, and an empty output area."""
+    return make_hostile_place(tmp_path)
+
+
+def make_hostile_place(tmp_path: Path) -> dict[str, Path]:
+    """A folder of bad inputs, and an empty output area (``benchmarks/hostile_memory.py`` too)."""
     bad = tmp_path / "inputs"
     bad.mkdir()
     joints = np.zeros((30, 22, 3), dtype=np.float32)
