@@ -297,7 +297,7 @@ def test_resuming_with_another_seed_is_refused(corpus: Path, tmp_path: Path, cap
     assert main([*base, "--max-steps", "4", "--seed", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len([line for line in err if "error" in line]) == 1 and "--seed 0" in err[-1]
-    assert main([*base, "--max-steps", "4", "--seed", "1", "--no-resume"]) == 0
+    assert main([*base, "--max-steps", "4", "--seed", "1", "--force-new"]) == 0
 
 
 def test_motion_sequence_writers_refuse_unwritable_places(tmp_path: Path) -> None:

@@ -80,7 +80,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "shared with other jobs 1 is much faster, as waiting threads stall every operation")
     parser.add_argument("--tensorboard", action="store_true", help="also log to TensorBoard (OUT/logs/tensorboard)")
     parser.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
-                        help="continue from OUT/state/ if a previous run of this stage left one (default: yes)")
+                        help="continue from OUT/state/ if a previous run of this stage left one (default: yes); "
+                        "a resume refuses another --seed")
+    parser.add_argument("--force-new", dest="resume", action="store_false",
+                        help="start this stage over in OUT, whatever a previous run left (the same as --no-resume)")
     ablation = parser.add_argument_group("ablations (paper Tab. 4-5)")
     ablation.add_argument("--no-l2g", action="store_true", help="without local-to-global semantic fusion")
     ablation.add_argument("--no-transition", action="store_true", help="without the transition reasoning module")

@@ -171,7 +171,7 @@ class TrainingLoop:
         if saved.get("seed", self.config.seed) != self.config.seed:
             raise CheckpointError(
                 f"{self.state_path} was trained with --seed {saved['seed']}, not {self.config.seed}: resume with "
-                "the same seed, or pass --no-resume to start over"
+                "the same seed, or pass --force-new (--no-resume) to start over"
             )
         self.scaler.load_state_dict(saved["scaler"])
         counters = saved["counters"]
