@@ -168,8 +168,16 @@ def test_hostile_command_line(argv: list[str], place: dict[str, Path], capsys) -
 
 
 def _api_cases(place: dict[str, Path]) -> list[tuple[str, Callable[[], object]]]:
+    from seqmotion.data.mocap_import import import_bvh_folder
+    from seqmotion.export.bvh import save_bvh
+    from seqmotion.export.web_json import save_web_json
+    from seqmotion.model import ModelConfig
     from seqmotion.pipeline import SequentialMotionPipeline
     from seqmotion.pretrained import default_model_dir
+    from seqmotion.render import render_motion
+    from seqmotion.synth.corpus import synthesize
+    from seqmotion.training.autoencoder_trainer import train_autoencoder
+    from seqmotion.training.config import train_preset
 
     def tampered(change: dict | bytes) -> Path:
         folder = place["root"] / "model"
@@ -204,6 +212,13 @@ def _api_cases(place: dict[str, Path]) -> list[tuple[str, Callable[[], object]]]
         ("model-config-nan", lambda: SequentialMotionPipeline.from_pretrained(
             tampered({"lambda_kl": float("nan")}), device="cpu")),
         ("glove-pickle-declaring-a-terabyte", lambda: _glove_folder_with_a_huge_string(place["root"])),
+        ("synthesize-into-proc", lambda: synthesize("/proc/seqmotion-corpus", "tiny", progress=False)),
+        ("train-below-a-file", lambda: train_autoencoder(bad, bad / "file" / "run", ModelConfig.preset("tiny"),
+                                                         train_preset("autoencoder", "tiny"))),
+        ("render-into-proc", lambda: render_motion(np.zeros((4, 22, 3)), ["/proc/seqmotion.mp4"])),
+        ("bvh-below-a-file", lambda: save_bvh(np.zeros((4, 22, 3)), bad / "file" / "a.bvh")),
+        ("web-json-into-proc", lambda: save_web_json(np.zeros((4, 22, 3)), "/proc/seqmotion.json")),
+        ("import-below-a-file", lambda: import_bvh_folder([bad / "walk.bvh"], bad / "file" / "real")),
     ]
 
 
@@ -225,7 +240,8 @@ def _glove_folder_with_a_huge_string(root: Path) -> object:
 API_NAMES = ["load-npz-named-npy", "load-text-named-npy", "load-pickle", "load-object-array", "load-lying-header",
              "load-complex", "output-below-a-file", "output-in-proc", "model-missing", "model-config-not-utf8",
              "model-config-huge-layer", "model-config-wider-than-weights", "model-config-nan",
-             "glove-pickle-declaring-a-terabyte"]
+             "glove-pickle-declaring-a-terabyte", "synthesize-into-proc", "train-below-a-file", "render-into-proc",
+             "bvh-below-a-file", "web-json-into-proc", "import-below-a-file"]
 
 
 @pytest.mark.parametrize("name", API_NAMES)

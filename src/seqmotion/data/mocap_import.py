@@ -34,7 +34,7 @@ from seqmotion.data.humanml3d import FEATURE_DIR, write_humanml3d_clip, write_me
 from seqmotion.data.splits import write_split
 from seqmotion.data.types import Caption, MotionClip
 from seqmotion.errors import InputError
-from seqmotion.fileio import save_npy, write_text
+from seqmotion.fileio import check_output_location, save_npy, write_text
 from seqmotion.representation import compute_mean_std, joints_to_features
 
 log = logging.getLogger(__name__)
@@ -111,7 +111,7 @@ def import_bvh_folder(inputs: Sequence[str | os.PathLike[str]], out: str | os.Pa
                       seed: int = 0) -> ImportReport:
     """Import BVH files into a HumanML3D-layout folder ``out`` (see the module docstring)."""
     files = find_bvh_files(inputs)
-    root = Path(out)
+    root = check_output_location(out, "folder")
     if root.exists() and not root.is_dir():
         raise InputError(f"--out {root} is a file, not a folder")
     if root.is_dir() and any(root.iterdir()):
@@ -230,7 +230,7 @@ def import_bvh_sequences(inputs: Sequence[str | os.PathLike[str]], out: str | os
     if per_sequence < 2:
         raise InputError(f"a sequence joins at least 2 clips, got {per_sequence}")
     files = find_bvh_files(inputs)
-    root = Path(out)
+    root = check_output_location(out, "folder")
     if root.exists() and (not root.is_dir() or any(root.iterdir())):
         raise InputError(f"--out {root} is not a new or empty folder")
     pattern = PATTERNS.get(labels_pattern, labels_pattern) if labels_pattern else None

@@ -26,7 +26,7 @@ import numpy as np
 from seqmotion import skeleton
 from seqmotion.errors import InputError
 from seqmotion.export.ik import fit_rest_offsets, forward_kinematics, inverse_kinematics
-from seqmotion.fileio import atomic_write, check_joints
+from seqmotion.fileio import atomic_write, check_joints, check_output_location
 from seqmotion.rotations import euler_to_matrix, matrix_to_euler
 
 Units = Literal["m", "cm"]
@@ -222,6 +222,7 @@ def save_bvh(
     ``units`` is the file's length unit, ``"m"`` or ``"cm"``; ``fps`` sets the Frame Time.
     Invalid input raises :class:`~seqmotion.errors.InputError` before anything is written.
     """
+    check_output_location(path, "file")
     motion = joints_to_bvh_motion(joints, fps=fps, units=units)
     write_bvh(motion, path)
     return motion

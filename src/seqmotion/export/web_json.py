@@ -22,7 +22,7 @@ import numpy as np
 
 from seqmotion import skeleton
 from seqmotion.export.bvh import check_fps
-from seqmotion.fileio import atomic_write, check_joints
+from seqmotion.fileio import atomic_write, check_joints, check_output_location
 from seqmotion.timeline import SegmentSpan, check_spans
 
 FORMAT_NAME = "seqmotion-joints"
@@ -60,6 +60,7 @@ def save_web_json(
     ``spans`` name the text playing over each frame range; they must be ordered and lie inside
     the motion. Invalid input raises :class:`~seqmotion.errors.InputError` and writes nothing.
     """
+    check_output_location(path, "file")
     content = json.dumps(web_json_document(joints, fps=fps, spans=spans), separators=(",", ":"), ensure_ascii=False)
     with atomic_write(path) as handle:
         handle.write(content)

@@ -21,7 +21,7 @@ import numpy as np
 from PIL import Image
 
 from seqmotion.errors import InputError
-from seqmotion.fileio import atomic_path, check_joints
+from seqmotion.fileio import atomic_path, check_joints, check_output_location
 from seqmotion.render.stick_figure import (
     DEFAULT_SIZE,
     DEFAULT_TILE_SIZE,
@@ -195,6 +195,8 @@ def render_motion(
     if not outputs:
         raise InputError("render_motion needs at least one output path")
     targets = tuple(check_output_path(path, OUTPUT_SUFFIXES) for path in outputs)
+    for target in targets:
+        check_output_location(target, "file")
     joints = check_joints(joints)
     spans = check_spans(spans or (), len(joints))
     fps = check_fps(fps)

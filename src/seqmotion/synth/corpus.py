@@ -75,7 +75,14 @@ from seqmotion.data.sequential import (
     segment_file_name,
 )
 from seqmotion.errors import DataFormatError, InputError
-from seqmotion.fileio import LOCK_FILE, atomic_write, remove_stale_temporaries, save_npy, write_text
+from seqmotion.fileio import (
+    LOCK_FILE,
+    atomic_write,
+    check_output_location,
+    remove_stale_temporaries,
+    save_npy,
+    write_text,
+)
 from seqmotion.representation import compute_mean_std, features_to_joints, joints_to_features
 from seqmotion.representation.normalization import MIN_STD
 from seqmotion.skeleton import FPS
@@ -345,7 +352,7 @@ def synthesize(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     spec = PRESETS[preset]
-    out = Path(out_dir)
+    out = check_output_location(out_dir, "folder")
     config = _run_config(spec, seed)
     existing = _existing_manifest(out, config)
     if existing is not None:

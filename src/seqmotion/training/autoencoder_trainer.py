@@ -18,6 +18,7 @@ import torch
 from torch import nn
 
 from seqmotion.errors import DataFormatError
+from seqmotion.fileio import check_output_location
 from seqmotion.model import ModelConfig, MotionAutoencoder, autoencoder_loss
 from seqmotion.pretrained import AUTOENCODER_FILE
 from seqmotion.representation import Normalizer
@@ -55,7 +56,7 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     (plus the clips of every ``extra_data`` folder)."""
     started = time.perf_counter()
     runtime = runtime or single_process_runtime(train_config.device)
-    run = Path(run_dir)
+    run = check_output_location(run_dir, "folder")  # before any data is read
     data_format = detect_data_format(data_root)
     for split in ("train", "val"):
         check_split(data_root, split)

@@ -43,6 +43,7 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
+from seqmotion.fileio import check_output_location
 from seqmotion.model import FrozenTextFeatureCache, ModelConfig, SequentialMotionGenerator, decoder_refinement_loss
 from seqmotion.pretrained import (
     DECODER_FILE,
@@ -92,7 +93,7 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     """
     started = time.perf_counter()
     runtime = runtime or single_process_runtime(train_config.device)
-    run = Path(run_dir)
+    run = check_output_location(run_dir, "folder")  # before any data is read
     generator_file = run / GENERATOR_FILE
     if not generator_file.is_file():
         raise InputError(f"{run} has no {GENERATOR_FILE}: train the generator stage first")

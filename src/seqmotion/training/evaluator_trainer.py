@@ -37,6 +37,7 @@ from seqmotion.data.sequential import corpus_identity
 from seqmotion.errors import DataFormatError, InputError
 from seqmotion.evaluation.evaluator import EvaluatorConfig, TextMotionEvaluator, save_evaluator
 from seqmotion.evaluation.word_features import WordFeatures, pair_tagged_text
+from seqmotion.fileio import check_output_location
 from seqmotion.representation import Normalizer
 from seqmotion.training.config import EvaluatorTrainConfig
 from seqmotion.training.datasets import (
@@ -169,7 +170,7 @@ def train_evaluator(data_root: str | os.PathLike[str], out_dir: str | os.PathLik
     runtime = runtime or single_process_runtime(train_config.device)
     if runtime.distributed:
         raise InputError("the evaluator trains in one process; run it without torchrun")
-    out = Path(out_dir)
+    out = check_output_location(out_dir, "folder")  # before any data is read
     data_format = detect_data_format(data_root)
     for split in ("train", "val"):
         check_split(data_root, split)

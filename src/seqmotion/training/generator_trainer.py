@@ -35,6 +35,7 @@ import torch
 from torch import nn
 
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
+from seqmotion.fileio import check_output_location
 from seqmotion.model import (
     START_TEXT,
     FrozenTextFeatureCache,
@@ -227,7 +228,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     """
     started = time.perf_counter()
     runtime = runtime or single_process_runtime(train_config.device)
-    run = Path(run_dir)
+    run = check_output_location(run_dir, "folder")  # before any data is read
     data_format = detect_data_format(data_root)
     if data_format == "humanml3d" and model_config.mode != "t2m":
         raise InputError(

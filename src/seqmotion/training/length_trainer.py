@@ -19,6 +19,7 @@ import torch
 from torch import nn
 
 from seqmotion.errors import DataFormatError
+from seqmotion.fileio import check_output_location
 from seqmotion.model import FrozenTextFeatureCache, LengthEstimator, ModelConfig, length_loss
 from seqmotion.pretrained import LENGTH_FILE
 from seqmotion.training.checkpoint import save_weights
@@ -55,7 +56,7 @@ def train_length(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[s
     (plus every ``extra_data`` folder)."""
     started = time.perf_counter()
     runtime = runtime or single_process_runtime(train_config.device)
-    run = Path(run_dir)
+    run = check_output_location(run_dir, "folder")  # before any data is read
     data_format = detect_data_format(data_root)
     for split in ("train", "val"):
         check_split(data_root, split)
