@@ -940,3 +940,14 @@ def test_a_resumed_run_logs_every_step_once(small_data: Path, tmp_path: Path) ->
     train_autoencoder(small_data, run, TINY, config)
     steps = [int(r["step"]) for r in read_csv_rows(log_file)]
     assert steps == list(range(1, 13))
+
+
+def test_resuming_with_another_recipe_is_refused_but_a_longer_run_is_not(small_data: Path, tmp_path: Path) -> None:
+    from seqmotion.errors import CheckpointError
+
+    config = dataclasses.replace(train_preset("autoencoder", "tiny"), max_steps=3, checkpoint_every=100)
+    run = tmp_path / "run"
+    train_autoencoder(small_data, run, TINY, config)
+    with pytest.raises(CheckpointError, match=r"lr: 0\.001 -> 0\.01"):
+        train_autoencoder(small_data, run, TINY, dataclasses.replace(config, max_steps=6, lr=0.01))
+    assert train_autoencoder(small_data, run, TINY, dataclasses.replace(config, max_steps=6, log_every=1)).steps == 6

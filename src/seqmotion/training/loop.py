@@ -72,6 +72,20 @@ def batch_size_of(batch: Any) -> int:
     return int(batch.shape[0]) if isinstance(batch, torch.Tensor) else len(batch)
 
 
+# Settings a resume may change: how long and how verbosely to run, and where. Any other
+# (learning rate, batch size, window, ...) changes the recipe half-way and is refused.
+_RESUMABLE_SETTINGS = frozenset({"max_steps", "epochs", "progress", "log_every", "checkpoint_every", "eval_every",
+                                 "val_max_batches", "device", "workers", "max_sub_epochs", "final_stage_sub_epochs"})
+
+
+def _changed_recipe(saved: Mapping[str, Any] | None, current: Mapping[str, Any]) -> list[str]:
+    """``name: old -> new`` for every recipe setting that differs (none for a state without them)."""
+    if not saved:
+        return []
+    return [f"{name}: {saved[name]!r} -> {current.get(name)!r}" for name in sorted(saved)
+            if name not in _RESUMABLE_SETTINGS and name != "seed" and saved[name] != current.get(name)]
+
+
 # Key of the running epoch sums in the resume state (``LoopState.extra``).
 _EPOCH_TOTALS_KEY = "epoch_totals"
 
@@ -173,6 +187,12 @@ class TrainingLoop:
                 f"{self.state_path} was trained with --seed {saved['seed']}, not {self.config.seed}: resume with "
                 "the same seed, or pass --force-new (--no-resume) to start over"
             )
+        changed = _changed_recipe(saved.get("train_config"), self.config.to_dict())
+        if changed:
+            raise CheckpointError(
+                f"{self.state_path} was trained with other settings ({', '.join(changed)}): resume with the same "
+                "ones, or pass --force-new (--no-resume) to start over"
+            )
         self.scaler.load_state_dict(saved["scaler"])
         counters = saved["counters"]
         self.state = LoopState(step=int(counters["step"]), epoch=int(counters["epoch"]),
@@ -210,6 +230,7 @@ class TrainingLoop:
                          "batch_in_epoch": self.state.batch_in_epoch, "elapsed_s": self.state.elapsed_s},
             "extra": dict(self.state.extra),
             "seed": self.config.seed,
+            "train_config": self.config.to_dict(),
         }
         if self.runtime.device.type == "cuda":
             saved["rng_cuda"] = torch.cuda.get_rng_state(self.runtime.device)
