@@ -339,3 +339,13 @@ def test_numpy_scalars_are_durations_and_complex_joints_are_refused() -> None:
         check_seconds(np.bool_(True))
     with pytest.raises(InputError, match="real numbers"):
         check_joints(np.zeros((4, 22, 3), dtype=np.complex128))
+
+
+def test_train_removes_a_killed_runs_half_written_files(corpus: Path, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    base = ["train", "autoencoder", "--data", str(corpus), "--preset", "tiny", "-o", str(run)]
+    assert main([*base, "--max-steps", "2"]) == 0
+    half = run / "state" / ".autoencoder_latest.k1ll3d.tmp.pt"
+    half.write_bytes(b"half a checkpoint")
+    assert main([*base, "--max-steps", "3"]) == 0
+    assert not half.exists()

@@ -482,12 +482,8 @@ def test_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Path, train
     assert a.keys() == b.keys()
     for key in a:
         assert torch.equal(a[key], b[key]), key
-    # Validation saw the same models; the train_* means of the cut sub-epoch cover only its resumed part.
-    def validation(folder: Path) -> list[dict[str, str]]:
-        rows = read_csv_rows(folder / "logs" / "generator_val.csv")
-        return [{k: v for k, v in row.items() if not k.startswith("train_loss")} for row in rows]
-
-    assert validation(whole) == validation(killed)
+    # Validation saw the same models, and the cut sub-epoch's train_* means cover all of it.
+    assert read_csv_rows(whole / "logs" / "generator_val.csv") == read_csv_rows(killed / "logs" / "generator_val.csv")
 
 
 def test_autoencoder_resume_mid_epoch_equals_uninterrupted(small_data: Path, tmp_path: Path) -> None:

@@ -230,7 +230,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     # The trainers pull in the model and torch.distributed; import them only when training.
-    from seqmotion.fileio import folder_lock
+    from seqmotion.fileio import folder_lock, remove_stale_temporaries
     from seqmotion.training.autoencoder_trainer import train_autoencoder
     from seqmotion.training.decoder_trainer import train_decoder
     from seqmotion.training.distributed import setup_runtime, teardown_runtime
@@ -258,6 +258,9 @@ def run(args: argparse.Namespace) -> int:
     lock = folder_lock(args.out, f"train {args.stage}") if runtime.world_size == 1 else contextlib.nullcontext()
     try:
         with lock:
+            if runtime.world_size == 1:
+                # Holding the lock, temporary files in the folder are a killed run's half-writes.
+                remove_stale_temporaries(args.out)
             result = trainers[args.stage](args.data, args.out, model_config, train_config, runtime=runtime,
                                           resume=args.resume, tensorboard=args.tensorboard,
                                           command=canonical_command(args), extra_data=args.extra_data)

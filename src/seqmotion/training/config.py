@@ -16,6 +16,7 @@ stage or batches per sub-epoch.
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
 from typing import Any, Literal, get_args
 
@@ -54,6 +55,10 @@ class StageTrainConfig:
 
     def __post_init__(self) -> None:
         _check_fields(self)
+        for f in dataclasses.fields(self):  # the subclasses' floats too (decoder_lr_scale, margin, ...)
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise InputError(f"{f.name} must be a finite number, got {value}")
         if self.batch_size < 1:
             raise InputError(f"batch_size must be >= 1, got {self.batch_size}")
         if self.lr <= 0:
