@@ -349,3 +349,15 @@ def test_train_removes_a_killed_runs_half_written_files(corpus: Path, tmp_path: 
     half.write_bytes(b"half a checkpoint")
     assert main([*base, "--max-steps", "3"]) == 0
     assert not half.exists()
+
+
+def test_a_failing_write_is_a_seqmotion_error_and_leaves_nothing(tmp_path: Path) -> None:
+    import errno
+
+    from seqmotion.errors import OutputError
+    from seqmotion.fileio import atomic_write
+
+    with pytest.raises(OutputError, match="No space left"), atomic_write(tmp_path / "table.md") as handle:
+        handle.write("half")
+        raise OSError(errno.ENOSPC, "No space left on device")
+    assert not list(tmp_path.iterdir())

@@ -21,3 +21,7 @@ class DataFormatError(SeqmotionError):
 
 class CheckpointError(SeqmotionError):
     """A checkpoint is missing, incompatible or corrupt."""
+
+
+class OutputError(SeqmotionError):
+    """An output could not be written (no space left, a folder removed meanwhile, permissions)."""

@@ -15,7 +15,7 @@ from typing import IO
 
 import numpy as np
 
-from seqmotion.errors import DataFormatError, InputError
+from seqmotion.errors import DataFormatError, InputError, OutputError
 
 
 def _current_umask() -> int:
@@ -32,8 +32,11 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     the target's suffix so such tools pick the right format.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".tmp{target.suffix}", dir=target.parent)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -42,6 +45,10 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         # way; give the result the permissions a plain open() would.
         os.chmod(tmp, 0o666 & ~_current_umask())
         os.replace(tmp, target)
+    except OSError as exc:
+        # A full disk or a folder removed meanwhile: a SeqmotionError, so the API and the CLI
+        # report it as one line; the partial file is removed below.
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
     finally:
         if tmp.exists():
             tmp.unlink()
