@@ -7,15 +7,16 @@ a partial file where a user (or a loader) would take it for a finished one.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 
-from seqmotion.errors import DataFormatError, InputError, OutputError
+from seqmotion.errors import DataFormatError, InputError, OutputError, SeqmotionError
 
 
 def _current_umask() -> int:
@@ -90,6 +91,30 @@ def save_npy(path: str | os.PathLike[str], array: np.ndarray) -> None:
     """``np.save`` through a temporary file, so the target is complete or absent."""
     with atomic_write(path, "wb") as handle:
         np.save(handle, np.asarray(array), allow_pickle=False)
+
+
+def read_text_file(path: str | os.PathLike[str], error: type[SeqmotionError] = DataFormatError,
+                   what: str = "file") -> str:
+    """A UTF-8 text file's content; a missing, unreadable or non-UTF-8 file raises ``error`` (one line)."""
+    p = Path(path)
+    if not p.is_file():
+        raise error(f"{what} not found: {p}")
+    try:
+        return p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} {p} is not UTF-8 text: {exc}") from None
+    except OSError as exc:
+        raise error(f"cannot read {what} {p}: {exc.strerror or exc}") from None
+
+
+def read_json(path: str | os.PathLike[str], error: type[SeqmotionError] = DataFormatError,
+              what: str = "JSON file") -> Any:
+    """A UTF-8 JSON file's value; anything wrong with the file raises ``error`` (one line)."""
+    text = read_text_file(path, error, what)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise error(f"{what} {path} is not valid JSON: {exc}") from None
 
 
 _NPY_MAGIC = b"\x93NUMPY"

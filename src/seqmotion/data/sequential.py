@@ -32,7 +32,7 @@ from seqmotion.data.humanml3d import read_feature_file
 from seqmotion.data.splits import find_split_file, read_split
 from seqmotion.data.types import Segment, SequentialSample, check_name
 from seqmotion.errors import DataFormatError, InputError
-from seqmotion.fileio import atomic_write, save_npy
+from seqmotion.fileio import atomic_write, read_json, save_npy
 
 logger = logging.getLogger(__name__)
 
@@ -57,10 +57,7 @@ def corpus_identity(root: str | os.PathLike[str]) -> dict[str, Any] | None:
     path = Path(root) / MANIFEST_FILE
     if not path.is_file():
         return None
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DataFormatError(f"cannot read {path}: {exc}") from exc
+    manifest = read_json(path, what="corpus manifest")
     if not isinstance(manifest, dict) or not all(key in manifest for key in CORPUS_IDENTITY_KEYS):
         raise DataFormatError(f"{path} is not a corpus manifest (it needs {', '.join(CORPUS_IDENTITY_KEYS)})")
     return {key: manifest[key] for key in CORPUS_IDENTITY_KEYS}

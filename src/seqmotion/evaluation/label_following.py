@@ -30,7 +30,6 @@ can tell (the tests require at least 0.98).
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -44,6 +43,7 @@ from seqmotion.data.sequential import TEMPLATE_DIR
 from seqmotion.errors import DataFormatError, InputError
 from seqmotion.evaluation.context import STATE_WINDOW, acting_side, classify_state
 from seqmotion.evaluation.metrics import Estimate, confidence_interval
+from seqmotion.fileio import read_json
 from seqmotion.representation import features_to_joints
 from seqmotion.synth.grammar import test_only_template_ids
 
@@ -422,10 +422,7 @@ def held_out_segments(data_root: str | os.PathLike[str], sample: SequentialSampl
     path = Path(data_root) / TEMPLATE_DIR / f"{sample.name}.json"
     if not path.is_file():
         return None
-    try:
-        ids = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DataFormatError(f"unreadable template file {path}: {exc}") from None
+    ids = read_json(path, what="template file")
     if not isinstance(ids, list) or len(ids) != sample.num_segments or not all(isinstance(i, str) for i in ids):
         raise DataFormatError(f"{path} must list one template id per segment ({sample.num_segments})")
     return [i in test_only_template_ids(i.rsplit(".", 1)[0]) for i in ids]

@@ -26,11 +26,10 @@ import json
 import math
 import os
 import typing
-from pathlib import Path
 from typing import Any, Literal, get_args
 
 from seqmotion.errors import CheckpointError, InputError
-from seqmotion.fileio import atomic_write
+from seqmotion.fileio import atomic_write, read_text_file
 
 CONFIG_VERSION = 1
 
@@ -295,16 +294,7 @@ class ModelConfig:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> ModelConfig:
         """Read a config written by :meth:`save`."""
-        p = Path(path)
-        if not p.is_file():
-            raise CheckpointError(f"model config not found: {p}")
-        try:
-            text = p.read_text(encoding="utf-8")
-        except UnicodeDecodeError as exc:
-            raise CheckpointError(f"{p} is not UTF-8 text (a model_config.json is JSON): {exc}") from None
-        except OSError as exc:
-            raise CheckpointError(f"cannot read {p}: {exc.strerror or exc}") from None
-        return cls.from_json(text)
+        return cls.from_json(read_text_file(path, CheckpointError, "model config"))
 
 
 _FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)

@@ -22,12 +22,12 @@ import math
 import numbers
 import os
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
 from seqmotion import skeleton
 from seqmotion.errors import DataFormatError, InputError
+from seqmotion.fileio import read_text_file
 
 UNIT_LENGTH = 4  # frames per snippet code, fixed by the motion autoencoder
 SNIPPETS_PER_SECOND = skeleton.FPS / UNIT_LENGTH  # 5
@@ -177,13 +177,4 @@ def parse_script(content: str, source: str = "script") -> tuple[ScriptItem, ...]
 
 def load_script(path: str | os.PathLike[str]) -> tuple[ScriptItem, ...]:
     """Read a UTF-8 script file (see :func:`parse_script`)."""
-    p = Path(path)
-    if not p.is_file():
-        raise DataFormatError(f"script file not found: {p}")
-    try:
-        content = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise DataFormatError(f"script {p} is not UTF-8 text: {exc}") from exc
-    except OSError as exc:
-        raise DataFormatError(f"cannot read script {p}: {exc}") from exc
-    return parse_script(content, source=str(p))
+    return parse_script(read_text_file(path, DataFormatError, "script file"), source=str(path))

@@ -31,7 +31,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from seqmotion.errors import DataFormatError, InputError
-from seqmotion.fileio import atomic_path, write_text
+from seqmotion.fileio import atomic_path, read_json, write_text
 
 VOCABULARY_FILE = "vocabulary.json"
 EMBEDDINGS_FILE = "vocabulary.safetensors"
@@ -114,10 +114,7 @@ class ActionVocabulary:
         path = Path(folder) / VOCABULARY_FILE
         if not path.is_file():
             return None
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise DataFormatError(f"unreadable {path}: {exc}") from None
+        data = read_json(path, what="action vocabulary")
         if not isinstance(data, dict) or data.get("version") != VOCABULARY_VERSION:
             raise DataFormatError(f"{path}: expected a version {VOCABULARY_VERSION} vocabulary")
         examples = data.get("examples")

@@ -79,6 +79,7 @@ from seqmotion.fileio import (
     LOCK_FILE,
     atomic_write,
     check_output_location,
+    read_json,
     remove_stale_temporaries,
     save_npy,
     write_text,
@@ -291,10 +292,7 @@ def _run_config(preset: CorpusPreset, seed: int) -> dict[str, Any]:
 
 
 def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DataFormatError(f"cannot read {path}: {exc}") from exc
+    data = read_json(path)
     if not isinstance(data, dict):
         raise DataFormatError(f"{path} does not hold a JSON object")
     return data

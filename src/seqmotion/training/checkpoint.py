@@ -29,7 +29,7 @@ from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 
 from seqmotion.errors import CheckpointError
-from seqmotion.fileio import atomic_path, atomic_write
+from seqmotion.fileio import atomic_path, atomic_write, read_json
 
 
 def save_weights(path: str | os.PathLike[str], state_dict: Mapping[str, torch.Tensor],
@@ -78,15 +78,9 @@ def save_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
 
 
 def load_json(path: str | os.PathLike[str]) -> dict[str, Any]:
-    p = Path(path)
-    if not p.exists():
-        raise CheckpointError(f"config file not found: {p}")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CheckpointError(f"{p} is not valid JSON: {exc}") from exc
+    data = read_json(path, CheckpointError, "config file")
     if not isinstance(data, dict):
-        raise CheckpointError(f"{p} must hold a JSON object")
+        raise CheckpointError(f"{path} must hold a JSON object")
     return data
 
 
