@@ -325,3 +325,51 @@ def test_prior_path_scope_decides_what_the_prior_decoded_losses_train(scope: str
 def test_prior_path_scope_is_checked() -> None:
     with pytest.raises(InputError, match="prior_path_scope"):
         tiny_model(prior_path_scope="decoder")
+
+
+def _mirror_normalizer():
+    from seqmotion.representation import Normalizer
+
+    g = torch.Generator().manual_seed(3)
+    return Normalizer(torch.randn(263, generator=g).double().numpy(),
+                      (torch.rand(263, generator=g) + 0.5).double().numpy())
+
+
+def test_posterior_mirror_feeds_the_posterior_the_mirror_image_only() -> None:
+    from seqmotion.representation.mirror import mirror_features
+
+    normalizer = _mirror_normalizer()
+    # Without dropout, so the extra draw of the mirror choice does not change any other draw
+    # that the first step depends on.
+    mirroring = tiny_model(posterior_mirror_ratio=1.0, trans_dropout=0.0, ae_dropout=0.0)
+    plain = tiny_model(posterior_mirror_ratio=0.0, trans_dropout=0.0, ae_dropout=0.0)
+    plain.load_state_dict(mirroring.state_dict())
+    mirroring.set_feature_normalizer(normalizer)
+    a, b = random_pair()
+    valid = (torch.arange(a.motion.shape[1]).unsqueeze(0) < a.lengths.unsqueeze(1)).unsqueeze(-1)
+    raw = torch.from_numpy(normalizer.denormalize(a.motion.double().numpy()))
+    mirrored_motion = torch.from_numpy(normalizer.normalize(mirror_features(raw).numpy())).float() * valid
+    mirrored_a = dataclasses.replace(a, motion=mirrored_motion)
+
+    out = _forward(mirroring, a, b, teacher_forcing=False, use_prior=False)
+    reference = _forward(plain, mirrored_a, b, teacher_forcing=False, use_prior=False)
+    unmirrored = _forward(plain, a, b, teacher_forcing=False, use_prior=False)
+    # The first step's posterior depends on the codes it reads, not on the noise draws.
+    torch.testing.assert_close(out.first.mu_posterior[:, 0], reference.first.mu_posterior[:, 0], atol=1e-5, rtol=0)
+    assert not torch.allclose(out.first.mu_posterior[:, 0], unmirrored.first.mu_posterior[:, 0], atol=1e-3)
+    # The losses and the teacher still use the true target.
+    torch.testing.assert_close(out.first.target_codes, unmirrored.first.target_codes)
+
+
+def test_posterior_mirror_is_off_outside_training_and_needs_the_normaliser() -> None:
+    mirroring = tiny_model(posterior_mirror_ratio=1.0)
+    plain = tiny_model(posterior_mirror_ratio=0.0)
+    plain.load_state_dict(mirroring.state_dict())
+    a, b = random_pair()
+    with pytest.raises(InputError, match="set_feature_normalizer"):
+        _forward(mirroring, a, b)
+    mirroring.eval()
+    plain.eval()
+    out = _forward(mirroring, a, b, teacher_forcing=False, use_prior=True)
+    reference = _forward(plain, a, b, teacher_forcing=False, use_prior=True)
+    torch.testing.assert_close(out.first.codes, reference.first.codes)

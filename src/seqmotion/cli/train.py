@@ -110,6 +110,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: what the prior-decoded segments of --prior-ratio train: 'all' modules "
                                 "(default) or only the prior's mean and the text path ('prior_mean': the decoder "
                                 "keeps using z, see docs/training.md)")
+    extension.add_argument("--posterior-mirror", type=_non_negative_float, default=None, metavar="P",
+                           help="generator: share of training segments whose posterior sees the left/right mirror "
+                                "image of the target, so the decoder takes side and turn direction from the text "
+                                "(default 0, the paper; docs/training.md)")
     extension.add_argument("--max-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: at most N sub-epochs per curriculum stage (small preset 4)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
@@ -135,6 +139,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--lambda-kl", args.lambda_kl is not None),
                                    ("--prior-ratio", args.prior_ratio is not None),
                                    ("--prior-path-scope", args.prior_path_scope is not None),
+                                   ("--posterior-mirror", args.posterior_mirror is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words),
                                    ("--extra-data", bool(args.extra_data))) if on]
@@ -168,6 +173,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["prior_ratio"] = args.prior_ratio
     if args.prior_path_scope is not None:
         changes["prior_path_scope"] = args.prior_path_scope
+    if args.posterior_mirror is not None:
+        changes["posterior_mirror_ratio"] = args.posterior_mirror
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.fusion_previous_words:
@@ -212,6 +219,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--trans-tokens", args.trans_tokens), ("--lambda-trans", args.lambda_trans),
                         ("--lambda-kl", args.lambda_kl), ("--prior-ratio", args.prior_ratio),
                         ("--prior-path-scope", args.prior_path_scope),
+                        ("--posterior-mirror", args.posterior_mirror),
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),

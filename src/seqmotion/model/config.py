@@ -118,6 +118,10 @@ class ModelConfig:
     # "prior_mean": only the prior's mean and the text path; the decoder and the prior's variance
     # are trained by the posterior path and the KL term alone, so z keeps its share of the motion.
     prior_path_scope: PriorPathScope = "all"
+    # Share of training segments whose posterior reads the left/right mirror image of the target
+    # motion (not in the paper). Its z then cannot tell which side acts or which way the body
+    # turns, so the decoder has to take the side from the text; the losses keep the true target.
+    posterior_mirror_ratio: float = 0.0
     curriculum: bool = True
     curriculum_start_snippets: int = 10
     curriculum_max_sub_epochs: int = 50
@@ -152,7 +156,8 @@ class ModelConfig:
             raise InputError(f"unit_length must be 4 (two stride-2 convolutions), got {self.unit_length}")
         if self.max_segment_frames % self.unit_length:
             raise InputError(f"max_segment_frames must be a multiple of {self.unit_length}")
-        for name in ("ae_dropout", "trans_dropout", "teacher_forcing_ratio", "prior_ratio"):
+        for name in ("ae_dropout", "trans_dropout", "teacher_forcing_ratio", "prior_ratio",
+                     "posterior_mirror_ratio"):
             if getattr(self, name) > 1:
                 raise InputError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if self.code_dim % self.trans_heads:
@@ -300,7 +305,7 @@ class ModelConfig:
 _FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)
 
 _ADDED_FIELD_DEFAULTS: dict[str, Any] = {"fusion_previous_words": False, "prior_ratio": 0.0,
-                                         "prior_path_scope": "all"}
+                                         "prior_path_scope": "all", "posterior_mirror_ratio": 0.0}
 
 
 def _check_field_types(config: ModelConfig) -> None:

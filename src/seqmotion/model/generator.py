@@ -43,6 +43,8 @@ from seqmotion.model.losses import GeneratorLosses, combine_losses, gaussian_kl,
 from seqmotion.model.text import FrozenTextFeatureCache, GlobalTextProjection, LocalTextEncoder
 from seqmotion.model.transition import TransitionReasoner
 from seqmotion.model.vae import TemporalVAE
+from seqmotion.representation import Normalizer
+from seqmotion.representation.mirror import normalized_mirror
 
 START_TEXT = "start"
 # Sampling temperatures above this are far outside what the prior was trained for (noise over
@@ -186,6 +188,11 @@ class SequentialMotionGenerator(nn.Module):
         self.text_features: FrozenTextFeatureCache | None = None
         if text_features is not None:
             self.attach_text_features(text_features)
+        # The mirror in normalised feature space (config.posterior_mirror_ratio): set by the
+        # trainer from the run's normaliser, not saved with the weights.
+        self.register_buffer("_mirror_index", None, persistent=False)
+        self.register_buffer("_mirror_scale", None, persistent=False)
+        self.register_buffer("_mirror_offset", None, persistent=False)
 
     # Setup ---------------------------------------------------------------------------------
 
@@ -203,6 +210,14 @@ class SequentialMotionGenerator(nn.Module):
                 f"{cfg.local_text_encoder} needs {cfg.token_feature_dim + cfg.pos_dim}"
             )
         self.text_features = text_features
+
+    def set_feature_normalizer(self, normalizer: Normalizer) -> None:
+        """Give the model the normaliser of its training data (needed by ``posterior_mirror_ratio``)."""
+        index, scale, offset = normalized_mirror(normalizer)
+        device, dtype = self._device_dtype()
+        self._mirror_index = torch.from_numpy(index).to(device)
+        self._mirror_scale = torch.from_numpy(scale).to(device, dtype)
+        self._mirror_offset = torch.from_numpy(offset).to(device, dtype)
 
     def parameter_groups(self, lr: float, decoder_lr_scale: float = 0.1) -> list[dict]:
         """Optimiser groups as the official code: the motion decoder at ``lr × 0.1``, the rest at ``lr``.
@@ -322,26 +337,44 @@ class SequentialMotionGenerator(nn.Module):
         motion = batch.motion[:, :frames].to(device, dtype)
         with torch.no_grad():
             target = self.autoencoder.encode(motion, lengths, apply_dropout=False)
+            posterior_target = self._posterior_view(motion, lengths, target)
         cond = self.condition(batch.texts, None if previous is None else previous.texts, batch.tagged_texts)
         if previous_prediction is None:
             start = self.start_codes(len(batch.texts))
         else:
             start = self.start_codes(len(batch.texts), previous_prediction.codes, previous_prediction.num_snippets)
-        return self._rollout_train(cond, start, target, num_snippets, teacher_forcing, use_prior)
+        return self._rollout_train(cond, start, target, posterior_target, num_snippets, teacher_forcing, use_prior)
+
+    def _posterior_view(self, motion: torch.Tensor, lengths: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """The codes the posterior reads: the target's, or in training its mirror image for a share
+        ``config.posterior_mirror_ratio`` of the samples (drawn per sample from torch's RNG)."""
+        ratio = self.config.posterior_mirror_ratio
+        if not self.training or ratio == 0:
+            return target
+        if self._mirror_index is None:
+            raise InputError("posterior_mirror_ratio > 0 needs the training normaliser: call set_feature_normalizer")
+        chosen = torch.rand(motion.shape[0], device=motion.device) < ratio
+        valid = length_mask(lengths, motion.shape[1]).unsqueeze(-1)
+        # Padding stays zero, as in the target, so the encoder sees the same frames.
+        mirrored_motion = (motion[..., self._mirror_index] * self._mirror_scale + self._mirror_offset) * valid
+        mirrored = self.autoencoder.encode(mirrored_motion, lengths, apply_dropout=False)
+        return torch.where(chosen[:, None, None], mirrored, target)
 
     def _rollout_train(self, cond: TextConditioning, start: torch.Tensor, target: torch.Tensor,
-                       num_snippets: torch.Tensor, teacher_forcing: bool, use_prior: bool) -> SegmentPrediction:
+                       posterior_target: torch.Tensor, num_snippets: torch.Tensor, teacher_forcing: bool,
+                       use_prior: bool) -> SegmentPrediction:
         prior_mean_only = use_prior and self.config.prior_path_scope == "prior_mean"
         if prior_mean_only:
             # The decoders learn only from the posterior's z, so they keep reading z for the
             # action's shape instead of learning to ignore the prior's noise.
             with no_gradient_to(self.vae.generator, self.autoencoder.decoder):
-                return self._rollout(cond, start, target, num_snippets, teacher_forcing, use_prior, True)
-        return self._rollout(cond, start, target, num_snippets, teacher_forcing, use_prior, False)
+                return self._rollout(cond, start, target, posterior_target, num_snippets, teacher_forcing,
+                                     use_prior, True)
+        return self._rollout(cond, start, target, posterior_target, num_snippets, teacher_forcing, use_prior, False)
 
     def _rollout(self, cond: TextConditioning, start: torch.Tensor, target: torch.Tensor,
-                 num_snippets: torch.Tensor, teacher_forcing: bool, use_prior: bool,
-                 prior_mean_only: bool) -> SegmentPrediction:
+                 posterior_target: torch.Tensor, num_snippets: torch.Tensor, teacher_forcing: bool,
+                 use_prior: bool, prior_mean_only: bool) -> SegmentPrediction:
         batch, steps, _ = target.shape
         num_start = start.shape[1]
         positions = self.vae.positional_terms(num_snippets, steps).to(target.dtype)
@@ -352,8 +385,8 @@ class SequentialMotionGenerator(nn.Module):
         outputs = []
         for t in range(steps):
             fused = self.fusion(query, cond.memory)
-            step = self.vae.train_step(gate, target[:, t], fused, state, positions[t], noise[t], use_prior,
-                                       prior_mean_only)
+            step = self.vae.train_step(gate, posterior_target[:, t], fused, state, positions[t], noise[t],
+                                       use_prior, prior_mean_only)
             outputs.append(step)
             state = step.state
             query = state.query

@@ -265,6 +265,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     except RuntimeError as exc:
         raise CheckpointError(f"{ae_path} does not fit this model config (trained with other sizes?)") from exc
     model.to(runtime.device)
+    model.set_feature_normalizer(normalizer)
     optimizer = torch.optim.Adam(model.parameter_groups(train_config.lr, train_config.decoder_lr_scale))
 
     def train_step(network: nn.Module, batch: PairBatch) -> tuple[torch.Tensor, dict[str, float]]:
