@@ -22,7 +22,8 @@ from seqmotion.errors import SeqmotionError
 log = logging.getLogger("seqmotion")
 
 # Sub-command modules, in the order ``--help`` lists them.
-_COMMAND_MODULES = ("convert", "render", "data", "train", "generate", "actions", "evaluate", "experiments", "demo")
+_COMMAND_MODULES = ("convert", "convert_checkpoint", "render", "data", "train", "generate", "actions", "evaluate",
+                    "experiments", "demo")
 
 
 class _OneLineErrors(argparse.ArgumentParser):

@@ -18,6 +18,7 @@ import logging
 from pathlib import Path
 
 from seqmotion.cli.options import (
+    add_clip_source,
     add_refined_decoder,
     add_seed,
     add_temperature,
@@ -25,6 +26,7 @@ from seqmotion.cli.options import (
     declare_outputs,
     parse_named_models,
     positive_int,
+    text_encoder_sources,
 )
 from seqmotion.errors import CheckpointError, InputError
 
@@ -50,6 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--evaluator-meta", type=Path, default=None, metavar="DIR",
                         help="with an official finest.tar: the folder holding its mean.npy and std.npy")
     add_word_features(parser)
+    add_clip_source(parser)
     parser.add_argument("--replications", type=positive_int, default=20, help="replications per metric (default 20)")
     parser.add_argument("--mm-repeats", type=positive_int, default=30,
                         help="generations per text for MultiModality (default 30, the official value)")
@@ -183,7 +186,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     label_json: dict[str, object] = {}
     for name, folder in folders:
         pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu",
-                                                        refined_decoder=not args.no_refined_decoder)
+                                                        refined_decoder=not args.no_refined_decoder,
+                                                        **text_encoder_sources(args))
         source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
                                  temperature=temperature)
         log.info("evaluating %s (%s) on %d test pairs, %d replications", name, folder, len(pairs),

@@ -22,7 +22,16 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from seqmotion.cli.options import add_output, add_refined_decoder, add_resolve_references, add_seed, add_temperature
+from seqmotion.cli.options import (
+    add_clip_source,
+    add_glove_dir,
+    add_output,
+    add_refined_decoder,
+    add_resolve_references,
+    add_seed,
+    add_temperature,
+    text_encoder_sources,
+)
 from seqmotion.errors import InputError
 from seqmotion.fileio import folder_lock
 from seqmotion.model import ModelConfig, check_temperature
@@ -79,6 +88,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="int8: dynamic quantisation (CPU only); bf16: the rollout in bfloat16 (fast on CPUs "
                         "with AMX / AVX-512 BF16 and on GPUs)")
     parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda (default auto)")
+    add_clip_source(parser)
+    add_glove_dir(parser)
     parser.add_argument("--no-video", action="store_true", help="do not render the MP4")
     parser.add_argument("--units", choices=("m", "cm"), default="m", help="BVH length unit (default metres)")
 
@@ -132,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
     plan_segments(items, config.max_snippets)
 
     pipe = SequentialMotionPipeline.from_pretrained(args.model, device=args.device, quantize=args.quantize,
-                                                    refined_decoder=not args.no_refined_decoder)
+                                                    refined_decoder=not args.no_refined_decoder,
+                                                    **text_encoder_sources(args))
     motions = pipe.generate([item.text for item in items], [item.seconds for item in items], seed=seed,
                             num_samples=args.num_samples, slerp=args.slerp,
                             joint_decoding=not args.segment_decoding, temperature=temperature,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from seqmotion.errors import InputError
 
@@ -76,8 +77,29 @@ def add_word_features(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--word-features", choices=("minilm", "glove"), default="minilm",
                        help="word vectors of the evaluator's text encoder: the bundled MiniLM's (default) or "
                        "T2M's GloVe our_vab files (--glove-dir)")
-    group.add_argument("--glove-dir", type=Path, default=None, metavar="DIR",
-                       help="folder with our_vab_data.npy, our_vab_words.pkl, our_vab_idx.pkl")
+    add_glove_dir(group)
+
+
+def add_clip_source(parser: argparse.ArgumentParser) -> None:
+    """``--clip``: where a model whose config names CLIP (converted ST2M models) finds it locally."""
+    parser.add_argument("--clip", type=Path, default=None, metavar="DIR",
+                        help="local folder of a transformers CLIP ViT-B/32 checkpoint, for models that read the "
+                        "previous text with CLIP (converted official ST2M models); nothing is downloaded")
+
+
+def add_glove_dir(parser: argparse.ArgumentParser) -> None:
+    """``--glove-dir``: T2M's GloVe files, for models (and evaluators) that read GloVe word vectors."""
+    parser.add_argument("--glove-dir", type=Path, default=None, metavar="DIR",
+                        help="folder with T2M's our_vab_data.npy, our_vab_words.pkl, our_vab_idx.pkl (models and "
+                        "evaluators with GloVe word features, such as converted official ones)")
+
+
+def text_encoder_sources(args: argparse.Namespace) -> dict[str, Any]:
+    """``from_pretrained``'s ``clip_source`` / ``glove_dir`` from ``--clip`` / ``--glove-dir``."""
+    sources: dict[str, Any] = {"glove_dir": args.glove_dir}
+    if args.clip is not None:
+        sources["clip_source"] = args.clip
+    return sources
 
 
 def parse_named_models(items: list[str], flag: str = "--also") -> list[tuple[str, str]]:

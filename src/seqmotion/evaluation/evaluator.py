@@ -30,7 +30,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import pickle
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -44,7 +43,7 @@ from seqmotion.model.layers import xavier_init_
 from seqmotion.model.text import POS_CATEGORIES
 from seqmotion.pretrained import load_normalizer, save_normalizer
 from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import load_json, load_weights, save_json, save_weights
+from seqmotion.training.checkpoint import load_json, load_weights, read_torch_checkpoint, save_json, save_weights
 
 EVALUATOR_CONFIG_VERSION = 1
 CONTACT_DIMS = 4  # the 4 foot-contact flags at the end of a 263-d frame; the evaluator ignores them
@@ -315,7 +314,7 @@ def load_official_checkpoint(
     if isinstance(source, Mapping):
         checkpoint, where = source, "the given checkpoint dict"
     else:
-        checkpoint, where = _read_torch_checkpoint(Path(source)), str(source)
+        checkpoint, where = read_torch_checkpoint(Path(source), "evaluator checkpoint"), str(source)
     missing = [name for name in OFFICIAL_MODULES if name not in checkpoint]
     if missing:
         raise CheckpointError(
@@ -330,31 +329,6 @@ def load_official_checkpoint(
         state = _checked_state_dict(module, checkpoint[name], f"{where}: {name}", hint)
         module.load_state_dict(state, strict=True)
     return evaluator.eval()
-
-
-def _read_torch_checkpoint(path: Path) -> Mapping[str, Any]:
-    if not path.is_file():
-        raise CheckpointError(f"evaluator checkpoint not found: {path}")
-    try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as exc:
-        raise CheckpointError(f"refusing to load {path}: torch.load(weights_only=True) rejected it "
-                              f"({_weights_only_reason(exc)}); only tensors and plain containers are read") from exc
-    except (RuntimeError, EOFError, OSError, ValueError, IndexError, KeyError, TypeError) as exc:
-        # A corrupt or foreign file surfaces as any of these from torch's reader and unpickler.
-        raise CheckpointError(f"cannot read {path} as a PyTorch checkpoint: {type(exc).__name__}: {exc}") from exc
-    if not isinstance(checkpoint, Mapping):
-        raise CheckpointError(f"{path} must hold a dict of state dicts, got {type(checkpoint).__name__}")
-    return checkpoint
-
-
-def _weights_only_reason(exc: Exception) -> str:
-    # torch's message is a multi-line essay; the line after "WeightsUnpickler error:" says what was refused.
-    text = str(exc)
-    _, marker, rest = text.partition("WeightsUnpickler error:")
-    lines = [line.strip() for line in (rest if marker else text).splitlines() if line.strip()]
-    reason = lines[0] if lines else type(exc).__name__
-    return reason.split(". Please use")[0]
 
 
 def _checked_state_dict(module: nn.Module, given: Any, label: str, hint: str = "") -> dict[str, torch.Tensor]:

@@ -37,6 +37,9 @@ Mode = Literal["st2m", "t2m", "t2m_joint", "compulsion_code"]
 GlobalTextEncoderKind = Literal["minilm", "clip"]
 LocalTextEncoderKind = Literal["minilm", "glove"]
 PriorPathScope = Literal["all", "prior_mean"]
+TimeToArrival = Literal["remaining", "official"]
+FirstQuery = Literal["global", "generator_state"]
+ValidationLatent = Literal["prior", "posterior"]
 # No layer, table or sequence length of a real model comes near this; a config beyond it is a
 # typo or a tampered file, refused before anything is allocated.
 _MAX_SIZE = 65536
@@ -131,11 +134,32 @@ class ModelConfig:
     # Text-to-length estimator.
     length_hidden_dim: int = 512
 
+    # Official-behaviour switches. The defaults are ours and differ from the released ST2M code
+    # on purpose (each module says why where the switch acts); `seqmotion convert-checkpoint`
+    # sets them so a released checkpoint computes exactly as the official code does.
+    # "remaining": the time-to-arrival input counts the snippets still to generate (T2M's rule);
+    # "official": ST2M's `max_motion_length // unit_length - t`, blind to the segment's length.
+    time_to_arrival: TimeToArrival = "remaining"
+    # The official word BiGRU time-reverses the backward half of its outputs once more.
+    flip_backward_words: bool = False
+    # "global": the first attention query is G itself (Eq. 2); "generator_state": the official
+    # code's z2init(G), the generator's initial hidden state.
+    first_query: FirstQuery = "global"
+    # The official attention has no padding mask: padded positions take part in the softmax.
+    attention_padding_mask: bool = True
+    # Segmented training: the official code skips a stage with fewer than 32 training or
+    # validation pairs (ours: 1, no stage is skipped).
+    curriculum_min_stage_items: int = 1
+    # What the validation loss decodes: the prior's z, as generation does (ours), or the
+    # posterior's without teacher forcing (the official validation).
+    validation_latent: ValidationLatent = "prior"
+
     def __post_init__(self) -> None:
         _check_field_types(self)
         if self.version != CONFIG_VERSION:
             raise InputError(f"model config version {self.version} is not supported (expected {CONFIG_VERSION})")
-        for name in ("mode", "global_text_encoder", "local_text_encoder", "prior_path_scope"):
+        for name in ("mode", "global_text_encoder", "local_text_encoder", "prior_path_scope", "time_to_arrival",
+                     "first_query", "validation_latent"):
             allowed = get_args(_FIELD_TYPES[name])
             if getattr(self, name) not in allowed:
                 raise InputError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
@@ -305,7 +329,10 @@ class ModelConfig:
 _FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)
 
 _ADDED_FIELD_DEFAULTS: dict[str, Any] = {"fusion_previous_words": False, "prior_ratio": 0.0,
-                                         "prior_path_scope": "all", "posterior_mirror_ratio": 0.0}
+                                         "prior_path_scope": "all", "posterior_mirror_ratio": 0.0,
+                                         "time_to_arrival": "remaining", "flip_backward_words": False,
+                                         "first_query": "global", "attention_padding_mask": True,
+                                         "curriculum_min_stage_items": 1, "validation_latent": "prior"}
 
 
 def _check_field_types(config: ModelConfig) -> None:

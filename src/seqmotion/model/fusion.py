@@ -10,11 +10,11 @@ Shapes follow the official ``AttLayer``: W^Q and W^V have biases, W^K has none.
 Three deliberate changes from the official code:
 
 * The first query is Q(G) = G_pre W^Q as Eq. 2 writes it; the official code queries with the
-  generator's initial hidden state h^0 = z2init(G_pre) instead.
-
+  generator's initial hidden state h^0 = z2init(G_pre) instead (``ModelConfig.first_query``).
 * Padded token positions are masked out of the softmax. The official layer has no mask, so a
   short text's padding (value = W^V's bias) takes part of the attention and the result depends on
-  the longest text in the batch.
+  the longest text in the batch (``ModelConfig.attention_padding_mask = False`` restores it; the
+  memory then spans the batch's longest text, as the official padding does).
 * Keys and values depend only on the text, so :meth:`SemanticFusion.precompute` computes them
   once per segment (already scaled by 1/sqrt(d_sem)) and every step only projects its query;
   the official code recomputes K and V at every 4-frame step.
@@ -54,8 +54,9 @@ class FusionMemory:
 class SemanticFusion(nn.Module):
     """Attention of one query per sample over the current text's local features."""
 
-    def __init__(self, query_dim: int, word_dim: int, att_dim: int) -> None:
+    def __init__(self, query_dim: int, word_dim: int, att_dim: int, mask_padding: bool = True) -> None:
         super().__init__()
+        self.mask_padding = mask_padding
         self.query_proj = nn.Linear(query_dim, att_dim)
         self.key_proj = nn.Linear(word_dim, att_dim, bias=False)
         self.value_proj = nn.Linear(word_dim, att_dim)
@@ -64,6 +65,12 @@ class SemanticFusion(nn.Module):
 
     def precompute(self, words: torch.Tensor, lengths: torch.Tensor) -> FusionMemory:
         """Keys and values of ``words`` (B, L, word_dim) with ``lengths`` (B,) real tokens, once per segment."""
+        if not self.mask_padding:
+            # Unmasked, every position counts: keep exactly the batch's longest text, and mark
+            # the padding as valid so the softmax spans it.
+            words = words[:, : int(lengths.max())]
+            return FusionMemory(keys=self.key_proj(words) * self.scale, values=self.value_proj(words),
+                                valid=torch.ones(words.shape[:2], dtype=torch.bool, device=words.device))
         return FusionMemory(
             keys=self.key_proj(words) * self.scale,
             values=self.value_proj(words),

@@ -167,13 +167,15 @@ class SequentialMotionGenerator(nn.Module):
         self.config = config
         self.autoencoder = MotionAutoencoder(config)
         self.autoencoder.encoder.requires_grad_(False)
-        self.local_text = LocalTextEncoder(config.token_feature_dim, config.pos_dim, config.text_hidden_dim)
+        self.local_text = LocalTextEncoder(config.token_feature_dim, config.pos_dim, config.text_hidden_dim,
+                                           flip_backward=config.flip_backward_words)
         # G must have the hidden width: it initialises the GRUs and shares W^Q with h (Eq. 2).
         if config.uses_previous_text:
             self.previous_text_projection = GlobalTextProjection(config.sentence_feature_dim, config.hidden_dim)
         else:
             self.current_text_projection = GlobalTextProjection(config.word_feature_dim, config.hidden_dim)
-        self.fusion = SemanticFusion(config.hidden_dim, config.word_feature_dim, config.att_dim)
+        self.fusion = SemanticFusion(config.hidden_dim, config.word_feature_dim, config.att_dim,
+                                     mask_padding=config.attention_padding_mask)
         if config.fusion_previous_words:
             # Added to the previous text's word features so the attention can tell them from the
             # current text's (same BiGRU for both).
@@ -380,7 +382,7 @@ class SequentialMotionGenerator(nn.Module):
         positions = self.vae.positional_terms(num_snippets, steps).to(target.dtype)
         noise = torch.randn(steps, batch, self.config.latent_dim, device=target.device, dtype=target.dtype)
         state = self.vae.initial_state(cond.global_feature, with_posterior=True)
-        query = cond.global_feature  # Q(G) at the first step, Q(h^{t-1}) afterwards (Eq. 2)
+        query = self._first_query(cond.global_feature, state.generator)
         gate = start[:, 0]
         outputs = []
         for t in range(steps):
@@ -446,7 +448,7 @@ class SequentialMotionGenerator(nn.Module):
                          prev_texts: Sequence[str] | None = None, prev_codes: torch.Tensor | None = None,
                          prev_lengths: torch.Tensor | None = None, tagged_texts: Sequence[str] | None = None,
                          generator: torch.Generator | None = None, temperature: float = 1.0,
-                         decode: bool = True) -> GeneratedSegment:
+                         decode: bool = True, noise: torch.Tensor | None = None) -> GeneratedSegment:
         """Generate one segment per text (batched) after ``prev_texts`` / ``prev_codes`` (None: first segment).
 
         ``num_snippets`` is an int or one count per text (frames = 4 × count). Latents come from the
@@ -454,8 +456,10 @@ class SequentialMotionGenerator(nn.Module):
         the same motion on any device. ``temperature`` scales ε (z = μ + T·ε·σ): 1 samples the prior
         as trained, 0 takes its mean, values between trade variety for smoother, more typical
         motion (see :func:`check_temperature`); ``decode=False`` leaves
-        ``motion`` None for a caller that decodes the codes itself. Call ``eval()`` first:
-        in training mode the transition transformer's dropout is active.
+        ``motion`` None for a caller that decodes the codes itself. ``noise`` (steps, B, z) gives
+        the standard-normal draws ε instead of drawing them (to replay a recorded run, such as
+        the official code's). Call ``eval()`` first: in training mode the transition
+        transformer's dropout is active.
         """
         texts = list(texts)
         batch = len(texts)
@@ -468,10 +472,15 @@ class SequentialMotionGenerator(nn.Module):
         steps = int(counts.max())
         positions = self.vae.positional_terms(counts, steps).to(dtype)
         temperature = check_temperature(temperature)
-        noise = None
-        if temperature > 0:
-            # Drawn at full scale and then scaled, so every temperature uses the same ε.
-            noise = torch.randn(steps, batch, self.config.latent_dim, generator=generator)
+        if noise is not None and tuple(noise.shape) != (steps, batch, self.config.latent_dim):
+            raise InputError(f"noise must have shape ({steps}, {batch}, {self.config.latent_dim}), "
+                             f"got {tuple(noise.shape)}")
+        if temperature == 0:
+            noise = None
+        else:
+            if noise is None:
+                # Drawn at full scale and then scaled, so every temperature uses the same ε.
+                noise = torch.randn(steps, batch, self.config.latent_dim, generator=generator)
             noise = (noise * temperature).to(device, dtype)
         codes = self._rollout_sample(cond, start, positions, noise, steps)
         codes = codes * length_mask(counts, steps).unsqueeze(-1).to(dtype)
@@ -496,7 +505,7 @@ class SequentialMotionGenerator(nn.Module):
         fusion, step, memory = self.fusion, self.vae.sample_step, cond.memory
         prior_hidden = self.vae.prior.initial_hidden(cond.global_feature)
         generator_hidden = self.vae.generator.initial_hidden(cond.global_feature)
-        query = cond.global_feature
+        query = self._first_query(cond.global_feature, generator_hidden)
         num_start = start.shape[1]
         gate = start[:, 0]
         codes = []
@@ -509,6 +518,12 @@ class SequentialMotionGenerator(nn.Module):
             query = generator_hidden[-1]
             gate = start[:, t + 1] if t + 1 < num_start else code
         return torch.stack(codes, dim=1)
+
+    def _first_query(self, global_feature: torch.Tensor, generator_hidden: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        """Q(G) at the first step (Eq. 2), or the official code's z2init(G); Q(h^{t-1}) afterwards."""
+        if self.config.first_query == "generator_state":
+            return generator_hidden[-1]
+        return global_feature
 
     # Checks --------------------------------------------------------------------------------
 

@@ -19,7 +19,8 @@ unique text (in memory, optionally persisted as safetensors) instead of at every
 
 Quirk of the official BiGRU that we drop: it time-reverses the backward half of the word features
 a second time, which misaligns the two halves; ours are aligned (position t holds both directions'
-states at token t). The learnable initial hidden state (randn init) is kept.
+states at token t). ``ModelConfig.flip_backward_words`` restores it for released checkpoints. The
+learnable initial hidden state (randn init) is kept.
 """
 
 from __future__ import annotations
@@ -493,10 +494,12 @@ class LocalTextEncoder(nn.Module):
     to the word vector first (T2M's ``word_emb + pos_emb(onehot)``).
     """
 
-    def __init__(self, token_dim: int, pos_dim: int, hidden_dim: int) -> None:
+    def __init__(self, token_dim: int, pos_dim: int, hidden_dim: int, flip_backward: bool = False) -> None:
         super().__init__()
         self.token_dim = token_dim
         self.pos_dim = pos_dim
+        self.hidden_dim = hidden_dim
+        self.flip_backward = flip_backward
         self.pos_embed = nn.Linear(pos_dim, token_dim) if pos_dim else None
         self.input_proj = nn.Linear(token_dim, hidden_dim)
         self.gru = nn.GRU(hidden_dim, hidden_dim, batch_first=True, bidirectional=True)
@@ -522,4 +525,16 @@ class LocalTextEncoder(nn.Module):
         h0 = self.initial_hidden.expand(-1, tokens.shape[0], -1).contiguous()
         out, last = self.gru(packed, h0)
         words, _ = pad_packed_sequence(out, batch_first=True, total_length=tokens.shape[1])
+        if self.flip_backward:
+            words = _reverse_backward_half(words, lengths, self.hidden_dim)
         return words, torch.cat([last[0], last[1]], dim=-1)
+
+
+def _reverse_backward_half(words: torch.Tensor, lengths: torch.Tensor, hidden_dim: int) -> torch.Tensor:
+    """The official BiGRU's extra flip: within each text's n tokens, position k of the backward
+    half takes the backward state of position n-1-k; padding stays zero."""
+    n = lengths.to(words.device, torch.int64).unsqueeze(1)
+    position = torch.arange(words.shape[1], device=words.device).unsqueeze(0)
+    source = torch.where(position < n, n - 1 - position, position)
+    backward = torch.gather(words[..., hidden_dim:], 1, source.unsqueeze(-1).expand(-1, -1, hidden_dim))
+    return torch.cat([words[..., :hidden_dim], backward], dim=-1)

@@ -15,7 +15,8 @@ current one: it tells the model where the segment ends.
 
 Official quirks: the ST2M code uses ``tta = 49 - t`` (independent of the segment's length) where
 T2M uses the remaining length; we use the remaining length too, so the model knows
-when to finish. T2M's prior / posterior feed the same embedded input to every stacked GRU layer;
+when to finish (``ModelConfig.time_to_arrival = "official"`` restores ST2M's rule for its
+released checkpoints). T2M's prior / posterior feed the same embedded input to every stacked GRU layer;
 ours stack properly (layer l reads layer l-1's output); with the default single layer the two
 agree. μ and log σ² come from one Linear (split in two) instead of two; the function is the same.
 """
@@ -139,11 +140,20 @@ class TemporalVAE(nn.Module):
         self.posterior = GaussianCell(c + c + a, h, z, layers, h)
         self.generator = CodeGeneratorCell(c + a + z, h, c, layers, h)
         self.register_buffer("position_table", sinusoidal_table(config.max_positions, h), persistent=False)
+        self.time_to_arrival = config.time_to_arrival
+        self.max_snippets = config.max_snippets
 
     def positional_terms(self, num_snippets: torch.Tensor, num_steps: int) -> torch.Tensor:
-        """PE[tta] for every step: (num_steps, B, H), tta = num_snippets - t (0 past the end)."""
+        """PE[tta] for every step: (num_steps, B, H), tta = num_snippets - t (0 past the end).
+
+        With ``time_to_arrival == "official"``, tta = max_snippets - t for every sample (ST2M).
+        """
         steps = torch.arange(num_steps, device=num_snippets.device).unsqueeze(1)
-        tta = (num_snippets.unsqueeze(0) - steps).clamp(0, self.position_table.shape[0] - 1)
+        if self.time_to_arrival == "official":
+            horizon = torch.full_like(num_snippets, self.max_snippets)
+            tta = (horizon.unsqueeze(0) - steps).clamp(0, self.position_table.shape[0] - 1)
+        else:
+            tta = (num_snippets.unsqueeze(0) - steps).clamp(0, self.position_table.shape[0] - 1)
         return self.position_table[tta]
 
     def initial_state(self, global_feature: torch.Tensor, with_posterior: bool) -> VAEState:

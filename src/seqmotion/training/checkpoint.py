@@ -101,3 +101,34 @@ def load_training_state(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise CheckpointError(f"refusing to load {p}: not a plain training state ({exc})") from exc
     except (OSError, RuntimeError, EOFError) as exc:
         raise CheckpointError(f"cannot resume from {p}: {exc}") from exc
+
+
+def read_torch_checkpoint(path: str | os.PathLike[str], what: str) -> Mapping[str, Any]:
+    """A ``.tar`` / ``.pt`` checkpoint of other code (official T2M / ST2M files), as a dict.
+
+    Read with ``torch.load(weights_only=True)``, so the file can only give tensors and plain
+    containers, never run code; ``what`` names the file in errors ("evaluator checkpoint", ...).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise CheckpointError(f"{what} not found: {p}")
+    try:
+        checkpoint = torch.load(p, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        raise CheckpointError(f"refusing to load {p}: torch.load(weights_only=True) rejected it "
+                              f"({_weights_only_reason(exc)}); only tensors and plain containers are read") from exc
+    except (RuntimeError, EOFError, OSError, ValueError, IndexError, KeyError, TypeError) as exc:
+        # A corrupt or foreign file surfaces as any of these from torch's reader and unpickler.
+        raise CheckpointError(f"cannot read {p} as a PyTorch checkpoint: {type(exc).__name__}: {exc}") from exc
+    if not isinstance(checkpoint, Mapping):
+        raise CheckpointError(f"{p} must hold a dict of state dicts, got {type(checkpoint).__name__}")
+    return checkpoint
+
+
+def _weights_only_reason(exc: Exception) -> str:
+    # torch's message is a multi-line essay; the line after "WeightsUnpickler error:" says what was refused.
+    text = str(exc)
+    _, marker, rest = text.partition("WeightsUnpickler error:")
+    lines = [line.strip() for line in (rest if marker else text).splitlines() if line.strip()]
+    reason = lines[0] if lines else type(exc).__name__
+    return reason.split(". Please use")[0]

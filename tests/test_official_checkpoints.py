@@ -1,0 +1,233 @@
+"""Converted official ST2M / T2M generators reproduce the official code's recorded outputs.
+
+The fixtures (official-format checkpoints with random weights, and recorded inference calls:
+inputs, the random draws and the official outputs) are documented in their folder's README. The
+folder is ``$SEQMOTION_ST2M_FIXTURES`` when set, so the same tests can check another folder in
+the same format.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import GOLDEN_DIR, REFERENCE_DIR
+from seqmotion.errors import CheckpointError, InputError
+from seqmotion.model import SequentialMotionGenerator
+from seqmotion.model.config import ModelConfig
+from seqmotion.official import convert_checkpoint, read_opt_file
+from seqmotion.pretrained import GENERATOR_FILE
+from seqmotion.training.checkpoint import load_weights
+
+FIXTURES = Path(os.environ.get("SEQMOTION_ST2M_FIXTURES", REFERENCE_DIR / "st2m"))
+TOLERANCE = 1e-4  # the fixtures' README: float32 re-orderings land near 1e-6
+
+
+def _official_run(tmp_path: Path, source: str) -> Path:
+    """The official run-folder layout (opt.txt, model/latest.tar, meta/) around a fixture."""
+    run = tmp_path / f"{source}_run"
+    (run / "model").mkdir(parents=True)
+    (run / "meta").mkdir()
+    shutil.copy(FIXTURES / f"{source}_opt_small.txt", run / "opt.txt")
+    shutil.copy(FIXTURES / f"{source}_generator_small.tar", run / "model" / "latest.tar")
+    np.save(run / "meta" / "mean.npy", np.load(GOLDEN_DIR / "Mean.npy"))
+    np.save(run / "meta" / "std.npy", np.load(GOLDEN_DIR / "Std.npy"))
+    return run
+
+
+class _RecordedText:
+    """Frozen text features that return a case's recorded inputs, keyed by made-up texts."""
+
+    def __init__(self, sentence_dim: int) -> None:
+        self.sentence_dim = sentence_dim
+        self.token_dim = 315
+        self.tokens: dict[str, torch.Tensor] = {}
+        self.sentences: dict[str, torch.Tensor] = {}
+
+    def add_case(self, name: str, inputs: dict) -> tuple[list[str], list[str]]:
+        texts, previous = [], []
+        for i, length in enumerate(inputs["cap_lens"].tolist()):
+            key = f"{name}:{i}"
+            # The official BiGRU is packed by cap_lens: the 'unk' padding up to 22 is never read.
+            self.tokens[key] = torch.cat([inputs["word_emb"][i], inputs["pos_ohot"][i]], dim=-1)[:length]
+            texts.append(key)
+            if "prev_text_feature" in inputs:
+                self.sentences[f"previous {key}"] = inputs["prev_text_feature"][i]
+                previous.append(f"previous {key}")
+        return texts, previous
+
+    def token_features(self, texts: Sequence[str]) -> tuple[torch.Tensor, torch.Tensor]:
+        rows = [self.tokens[t] for t in texts]
+        lengths = torch.tensor([len(r) for r in rows])
+        return torch.nn.utils.rnn.pad_sequence(rows, batch_first=True), lengths
+
+    def sentence_features(self, texts: Sequence[str]) -> torch.Tensor:
+        return torch.stack([self.sentences[t] for t in texts])
+
+
+def _converted_model(tmp_path: Path, source: str) -> tuple[SequentialMotionGenerator, _RecordedText]:
+    folder = convert_checkpoint(source, _official_run(tmp_path, source), tmp_path / f"{source}_model").model_dir
+    config = ModelConfig.load(folder / "model_config.json")
+    text = _RecordedText(config.sentence_feature_dim)
+    model = SequentialMotionGenerator(config, text)  # type: ignore[arg-type]  # duck-typed feature cache
+    model.load_state_dict(load_weights(folder / GENERATOR_FILE))
+    return model.eval(), text
+
+
+def _load_case(source: str) -> dict:
+    return torch.load(FIXTURES / f"{source}_case.pt", weights_only=True)
+
+
+@pytest.mark.parametrize("record", ["first", "second", "second_short_history"])
+def test_converted_st2m_generator_matches_the_official_outputs(tmp_path: Path, record: str) -> None:
+    model, text = _converted_model(tmp_path, "st2m")
+    case = _load_case("st2m")[record]
+    inputs = case["inputs"]
+    texts, previous = text.add_case(record, inputs)
+    history = inputs["his_movements"]
+    # History code j is visible iff j < min(Tp, his_real_mov_lens): the official scripts pass
+    # frame counts, which then uncover every code.
+    visible = inputs["his_real_mov_lens"].clamp(max=history.shape[1])
+    out = model.generate_segment(texts, inputs["mov_len"], prev_texts=previous, prev_codes=history,
+                                 prev_lengths=visible, noise=case["eps"])
+    expected = case["expected"]
+    torch.testing.assert_close(out.codes, expected["fake_movements"], atol=TOLERANCE, rtol=0)
+    torch.testing.assert_close(out.motion, expected["fake_motions"], atol=TOLERANCE, rtol=0)
+
+
+@pytest.mark.parametrize("record", ["equal_lengths", "unequal_m_lens"])
+def test_converted_t2m_generator_matches_the_official_outputs(tmp_path: Path, record: str) -> None:
+    model, text = _converted_model(tmp_path, "t2m")
+    case = _load_case("t2m")[record]
+    inputs = case["inputs"]
+    texts, _ = text.add_case(record, inputs)
+    counts = inputs["m_lens"] // 4  # T2M's time-to-arrival: the remaining snippets of each sample
+    out = model.generate_segment(texts, counts, noise=case["eps"])
+    expected = case["expected"]
+    for i, count in enumerate(counts.tolist()):
+        # The official call runs mov_len steps for every sample; ours stops a sample at its own
+        # length and zeroes the rest, so compare each sample's own codes, and its frames up to
+        # the last code (the transposed convolutions let code k reach frames 4k-2 .. 4k+5).
+        torch.testing.assert_close(out.codes[i, :count], expected["fake_movements"][i, :count], atol=TOLERANCE,
+                                   rtol=0)
+        frames = 4 * count if count == inputs["mov_len"] else 4 * count - 4
+        torch.testing.assert_close(out.motion[i, :frames], expected["fake_motions"][i, :frames], atol=TOLERANCE,
+                                   rtol=0)
+
+
+def test_the_official_conventions_matter(tmp_path: Path) -> None:
+    """Each switch turned back to seqmotion's default moves the outputs far outside the tolerance."""
+    model, text = _converted_model(tmp_path, "st2m")
+    case = _load_case("st2m")["second"]
+    inputs = case["inputs"]
+    texts, previous = text.add_case("second", inputs)
+    expected = case["expected"]["fake_movements"]
+    for field, ours in (("time_to_arrival", "remaining"), ("flip_backward_words", False),
+                        ("first_query", "global"), ("attention_padding_mask", True)):
+        config = ModelConfig(**{**model.config.to_dict(), field: ours})
+        variant = SequentialMotionGenerator(config, text)  # type: ignore[arg-type]
+        variant.load_state_dict(model.state_dict())
+        out = variant.eval().generate_segment(texts, inputs["mov_len"], prev_texts=previous,
+                                              prev_codes=inputs["his_movements"],
+                                              prev_lengths=inputs["his_real_mov_lens"].clamp(max=12),
+                                              noise=case["eps"])
+        assert (out.codes - expected).abs().max() > 100 * TOLERANCE, field
+
+
+def test_conversion_infers_the_sizes_and_sets_the_official_switches(tmp_path: Path) -> None:
+    result = convert_checkpoint("st2m", _official_run(tmp_path, "st2m"), tmp_path / "model")
+    config = result.config
+    assert (config.code_dim, config.hidden_dim, config.latent_dim, config.att_dim, config.text_hidden_dim) == (
+        64, 128, 16, 64, 64)
+    assert (config.trans_layers, config.trans_ff_dim, config.num_trans_tokens) == (4, 128, 2)
+    assert (config.time_to_arrival, config.flip_backward_words, config.first_query,
+            config.attention_padding_mask) == ("official", True, "generator_state", False)
+    assert (config.global_text_encoder, config.local_text_encoder) == ("clip", "glove")
+    assert config.curriculum_start_snippets == 10  # the STDM dataset
+    # Every official parameter is used (the sinusoid tables are recomputed, not counted).
+    assert result.num_values == 1_062_783
+    t2m = convert_checkpoint("t2m", _official_run(tmp_path, "t2m"), tmp_path / "t2m").config
+    assert (t2m.mode, t2m.time_to_arrival) == ("t2m", "remaining")
+
+
+def test_opt_file_values_are_typed(tmp_path: Path) -> None:
+    options = read_opt_file(FIXTURES / "st2m_opt_small.txt")
+    assert options["dim_z"] == 16 and options["lr"] == 0.0002 and options["is_train"] is True
+    assert options["name"] == "trainV13_LV1LT1LK001LA01_STDM"
+    bad = tmp_path / "opt.txt"
+    bad.write_text("------------ Options -------------\nthis line has no colon\n")
+    with pytest.raises(CheckpointError, match="expected 'key: value'"):
+        read_opt_file(bad)
+
+
+def test_conversion_errors_are_one_clear_line(tmp_path: Path) -> None:
+    run = _official_run(tmp_path, "st2m")
+    with pytest.raises(CheckpointError, match="use --from st2m"):
+        convert_checkpoint("t2m", run, tmp_path / "out")
+    with pytest.raises(CheckpointError, match=r"missing tran_infer, his_text_enc.*use --from t2m"):
+        convert_checkpoint("st2m", _official_run(tmp_path / "t", "t2m"), tmp_path / "out")
+    with pytest.raises(InputError, match="not found"):
+        convert_checkpoint("st2m", run, tmp_path / "out", checkpoint_file="finest.tar")
+    with pytest.raises(InputError, match="--normalizer"):
+        shutil.rmtree(run / "meta")
+        convert_checkpoint("st2m", run, tmp_path / "out")
+
+    checkpoint = torch.load(run / "model" / "latest.tar", weights_only=True)
+    checkpoint["seq_dec"]["output.3.weight"] = torch.zeros(65, 128)
+    torch.save(checkpoint, run / "model" / "latest.tar")
+    with pytest.raises(CheckpointError, match=r"output\.3\.weight has shape \(65, 128\)"):
+        convert_checkpoint("st2m", run, tmp_path / "out", normalizer_dir=GOLDEN_DIR)
+    checkpoint["seq_dec"]["output.3.weight"] = torch.zeros(64, 128)
+    checkpoint["seq_dec"]["extra.weight"] = torch.zeros(3)
+    torch.save(checkpoint, run / "model" / "latest.tar")
+    with pytest.raises(CheckpointError, match=r"no seqmotion parameter for seq_dec\.extra\.weight"):
+        convert_checkpoint("st2m", run, tmp_path / "out", normalizer_dir=GOLDEN_DIR)
+
+    checkpoint["seq_dec"].pop("extra.weight")
+    checkpoint["note"] = Path("a pickled object, refused")
+    torch.save(checkpoint, run / "model" / "latest.tar")
+    with pytest.raises(CheckpointError, match="weights_only=True"):
+        convert_checkpoint("st2m", run, tmp_path / "out", normalizer_dir=GOLDEN_DIR)
+
+
+class _HashedText:
+    """Stand-in frozen text features for any text (fixed random vectors per word and sentence)."""
+
+    sentence_dim = 512
+    token_dim = 315
+
+    @staticmethod
+    def _vector(text: str, dim: int) -> torch.Tensor:
+        seed = int.from_bytes(text.encode()[:8].ljust(8, b"\0"), "little") % (2**31)
+        return torch.randn(dim, generator=torch.Generator().manual_seed(seed))
+
+    def token_features(self, texts: Sequence[str]) -> tuple[torch.Tensor, torch.Tensor]:
+        rows = [torch.stack([self._vector(w, 315) for w in ["sos", *t.split(), "eos"]]) for t in texts]
+        return torch.nn.utils.rnn.pad_sequence(rows, batch_first=True), torch.tensor([len(r) for r in rows])
+
+    def sentence_features(self, texts: Sequence[str]) -> torch.Tensor:
+        features = torch.stack([self._vector(t, 512) for t in texts])
+        return features / features.norm(dim=-1, keepdim=True)
+
+
+def test_the_command_writes_a_model_folder_that_loads_and_generates(tmp_path: Path) -> None:
+    from seqmotion.cli import main
+    from seqmotion.pipeline import SequentialMotionPipeline
+
+    out = tmp_path / "converted"
+    assert main(["convert-checkpoint", "--from", "st2m", str(_official_run(tmp_path, "st2m")), "-o", str(out)]) == 0
+    pipe = SequentialMotionPipeline.from_pretrained(out, device="cpu", text_features=_HashedText())  # type: ignore[arg-type]
+    motion = pipe(["a person walks forward", "then sits down"], durations=[2.0, 2.0], seed=0)
+    assert motion.joints.shape == (80, 22, 3) and np.isfinite(motion.joints).all()
+    motion.save_bvh(tmp_path / "converted.bvh")
+    assert (tmp_path / "converted.bvh").stat().st_size > 0
+    # Without CLIP the model folder says what is missing, in one line.
+    with pytest.raises(CheckpointError, match="CLIP ViT-B/32 text encoder not found"):
+        SequentialMotionPipeline.from_pretrained(out, device="cpu", clip_source=tmp_path / "no-clip")
+    assert main(["convert-checkpoint", "--from", "t2m", str(tmp_path / "missing"), "-o", str(tmp_path / "x")]) != 0
