@@ -22,6 +22,12 @@ What is measured, per preset and precision, each in a fresh process (so peak mem
 Weights: the shipped default model when it has the preset's sizes (``small``); otherwise
 randomly initialised weights, which run exactly as fast as trained ones (the int8 comparison
 of random weights says little about quality, though). Timings are the best of ``--repeats``.
+
+``--presets converted-st2m`` is what ``seqmotion convert-checkpoint --from st2m`` makes of a
+released ST2M generator: the official sizes (the ``paper`` preset's) with the official-behaviour
+switches, reading CLIP sentence and GloVe word features. CLIP and GloVe are not bundled, so
+stand-in features of their widths are used (same speed for the generator; the latency column
+then leaves out CLIP's encoding time).
 """
 
 from __future__ import annotations
@@ -38,7 +44,8 @@ import numpy as np
 import torch
 
 from seqmotion.model import LengthEstimator, ModelConfig, SequentialMotionGenerator
-from seqmotion.model.text import build_text_feature_cache
+from seqmotion.model.text import FrozenTextFeatureCache, build_text_feature_cache
+from seqmotion.official import official_switches
 from seqmotion.pipeline import SequentialMotionPipeline, cast_rollout_bf16, quantize_int8, resolve_device
 from seqmotion.pretrained import MODEL_CONFIG_FILE, default_model_dir
 from seqmotion.representation import Normalizer
@@ -54,9 +61,40 @@ LATENCY_SECONDS = 4.0
 QUALITY_SAMPLES = 16  # one sample's transition jumps are noisy; the int8 comparison averages these
 
 
+class _StandInFeatures:
+    """Fixed random features of a frozen encoder's width: one row per text, or per word plus sos/eos."""
+
+    def __init__(self, dim: int, name: str) -> None:
+        self.dim = dim
+        self.identifier = f"stand-in:{name}:{dim}"
+
+    def _rows(self, count: int, text: str) -> torch.Tensor:
+        generator = torch.Generator().manual_seed(sum(map(ord, text)))
+        return torch.nn.functional.normalize(torch.randn(count, self.dim, generator=generator), dim=-1)
+
+    def encode_sentences(self, texts: list[str]) -> torch.Tensor:
+        return torch.cat([self._rows(1, t) for t in texts])
+
+    def encode_tokens(self, texts: list[str]) -> list[torch.Tensor]:
+        return [self._rows(len(t.split()) + 2, t) for t in texts]
+
+
+def converted_st2m_config() -> ModelConfig:
+    """A converted released ST2M generator: the official sizes, switches and text encoders."""
+    return ModelConfig(**{**ModelConfig.preset("paper").to_dict(), "global_text_encoder": "clip",
+                          "local_text_encoder": "glove", **official_switches("st2m")})
+
+
 def build_pipeline(preset: str, precision: str, device: torch.device) -> tuple[SequentialMotionPipeline, str]:
     """The shipped model if it has ``preset``'s sizes, else random weights; returns (pipeline, weights label)."""
     folder = default_model_dir()
+    if preset == "converted-st2m":
+        config = converted_st2m_config()
+        features = FrozenTextFeatureCache(_StandInFeatures(config.sentence_feature_dim, "clip"),
+                                          _StandInFeatures(config.token_feature_dim + config.pos_dim, "glove"))
+        torch.manual_seed(0)
+        return _random_pipeline(SequentialMotionGenerator(config, features), precision, device), \
+            "random init, stand-in CLIP / GloVe features"
     if (folder / MODEL_CONFIG_FILE).is_file():
         shipped = ModelConfig.load(folder / MODEL_CONFIG_FILE)
         if shipped == ModelConfig.preset(preset, shipped.mode):
@@ -66,14 +104,19 @@ def build_pipeline(preset: str, precision: str, device: torch.device) -> tuple[S
     config = ModelConfig.preset(preset)
     torch.manual_seed(0)
     model = SequentialMotionGenerator(config, build_text_feature_cache(config, device=device))
-    estimator = LengthEstimator(config)
+    return _random_pipeline(model, precision, device), "random init"
+
+
+def _random_pipeline(model: SequentialMotionGenerator, precision: str, device: torch.device
+                     ) -> SequentialMotionPipeline:
+    estimator = LengthEstimator(model.config)
     model.to(device).eval()
     estimator.to(device).eval()
     if precision == "int8":
         quantize_int8(model)
     elif precision == "bf16":
         cast_rollout_bf16(model)
-    return SequentialMotionPipeline(model, Normalizer(np.zeros(263), np.ones(263)), estimator), "random init"
+    return SequentialMotionPipeline(model, Normalizer(np.zeros(263), np.ones(263)), estimator)
 
 
 def best_time(run, repeats: int, device: torch.device) -> float:
@@ -196,7 +239,8 @@ def latency_and_precision_table(results: list[dict[str, Any]]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--presets", nargs="+", default=["small", "paper"], choices=["tiny", "small", "paper"])
+    parser.add_argument("--presets", nargs="+", default=["small", "paper"],
+                        choices=["tiny", "small", "paper", "converted-st2m"])
     parser.add_argument("--precisions", nargs="+", default=None, choices=["fp32", "int8", "bf16"],
                         help="default: fp32, int8 and bf16 on CPU, fp32 and bf16 on CUDA")
     parser.add_argument("--device", default="cpu", help="cpu, cuda or auto (default cpu)")

@@ -441,6 +441,13 @@ def test_pair_tagged_text_concatenates_cropped_halves():
     assert pair_tagged_text("Walk forward.", "sit/VERB", max_words_each=1) == "walk/OTHER sit/VERB"
     with pytest.raises(InputError, match="second"):
         pair_tagged_text("walk/VERB", "")
+    # The official evaluation crops the joined tokens to 40: a long first text crowds out the second.
+    long_first = " ".join(f"a{i}/NOUN" for i in range(38))
+    official = pair_tagged_text(long_first, second, crop="joined").split()
+    assert len(official) == 40 and official[:38] == long_first.split() and official[38:] == ["the/DET", "man/NOUN"]
+    assert pair_tagged_text(long_first, second).split()[20:] == second.split()
+    with pytest.raises(InputError, match="crop"):
+        pair_tagged_text("walk/VERB", "sit/VERB", crop="total")  # type: ignore[arg-type]
 
 
 def test_glove_word_features_split_t2m_rows(tmp_path):

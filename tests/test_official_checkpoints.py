@@ -231,3 +231,10 @@ def test_the_command_writes_a_model_folder_that_loads_and_generates(tmp_path: Pa
     with pytest.raises(CheckpointError, match="CLIP ViT-B/32 text encoder not found"):
         SequentialMotionPipeline.from_pretrained(out, device="cpu", clip_source=tmp_path / "no-clip")
     assert main(["convert-checkpoint", "--from", "t2m", str(tmp_path / "missing"), "-o", str(tmp_path / "x")]) != 0
+
+
+def test_official_protocol_refuses_our_generation_choices(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from seqmotion.cli import main
+
+    assert main(["evaluate", "--protocol", "official", "--joint-decoding", "--data", str(tmp_path)]) == 2
+    assert "--protocol official decodes every segment on its own" in capsys.readouterr().err

@@ -474,6 +474,19 @@ def test_pipeline_slerp_fills_only_boundary_frames(pipe) -> None:
         before, after = smooth.features[start - 1].astype(np.float64), smooth.features[start + 4].astype(np.float64)
         expected = (1 - weights)[:, None] * before + weights[:, None] * after
         np.testing.assert_allclose(smooth.features[start:start + 4, layout.RIC], expected[:, layout.RIC], atol=1e-5)
+        # Our slerp turns the rotations as rotations, not as a linear blend of 6-D vectors.
+        assert not np.allclose(smooth.features[start:start + 4, layout.ROT6D], expected[:, layout.ROT6D], atol=1e-4)
+
+
+def test_official_linear_slerp_blends_every_dim(pipe) -> None:
+    stream = pipe.stream(batch=1, seed=4, slerp=True, linear_slerp=True)
+    stream.add_segment(["walk forward"], torch.tensor([10]))
+    stream.add_segment(["sit down"], torch.tensor([8]))
+    first, second = stream.segments[0]
+    before, after = first[-1].astype(np.float64), second[4].astype(np.float64)
+    weights = np.array([1, 2, 3, 4]) / 5
+    expected = (1 - weights)[:, None] * before + weights[:, None] * after
+    np.testing.assert_allclose(second[:4], expected, atol=1e-5)
 
 
 # Loading and quantisation ------------------------------------------------------------------

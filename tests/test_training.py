@@ -947,3 +947,28 @@ def test_resuming_with_another_recipe_is_refused_but_a_longer_run_is_not(small_d
     with pytest.raises(CheckpointError, match=r"lr: 0\.001 -> 0\.01"):
         train_autoencoder(small_data, run, TINY, dataclasses.replace(config, max_steps=6, lr=0.01))
     assert train_autoencoder(small_data, run, TINY, dataclasses.replace(config, max_steps=6, log_every=1)).steps == 6
+
+
+def test_official_curriculum_skips_small_stages_and_validates_on_the_posterior(
+        small_data: Path, trained_autoencoder: Path, tmp_path: Path) -> None:
+    pairs = SegmentPairDataset(load_split(small_data, "train"), training_normalizer(small_data))
+    val_pairs = SegmentPairDataset(load_split(small_data, "val"), training_normalizer(small_data))
+    stages = curriculum_stages(TINY, 8)
+    threshold = 2
+    first_kept = next(s for s in stages if min(pairs.count_up_to(s), val_pairs.count_up_to(s)) >= threshold)
+    assert first_kept > stages[0]  # the tiny data has stages to skip
+    skipping = dataclasses.replace(TINY, curriculum_min_stage_items=threshold)
+    posterior = dataclasses.replace(TINY, validation_latent="posterior")
+    config = tiny_generator_config(epochs=2, max_sub_epochs=1, curriculum_step=8)
+    runs = {}
+    for name, model_config in (("ours", TINY), ("skipping", skipping), ("posterior", posterior)):
+        run = fresh_folder(trained_autoencoder, tmp_path / name)
+        (run / "model_config.json").unlink()
+        train_generator(small_data, run, model_config, config, text_features=fake_cache(model_config))
+        runs[name] = read_csv_rows(run / "logs" / "generator_val.csv")
+    assert int(runs["skipping"][0]["max_snippets"]) == first_kept
+    assert int(runs["ours"][0]["max_snippets"]) == stages[0]
+    # The same training, validated on the posterior's z instead of the prior's: same training
+    # loss, another validation loss.
+    assert runs["posterior"][0]["train_loss"] == runs["ours"][0]["train_loss"]
+    assert float(runs["posterior"][0]["val_loss"]) != float(runs["ours"][0]["val_loss"])

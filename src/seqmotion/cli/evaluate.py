@@ -56,6 +56,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--replications", type=positive_int, default=20, help="replications per metric (default 20)")
     parser.add_argument("--mm-repeats", type=positive_int, default=30,
                         help="generations per text for MultiModality (default 30, the official value)")
+    parser.add_argument("--protocol", choices=("seqmotion", "official"), default="seqmotion",
+                        help="'official': the official evaluation's choices throughout: the evaluator text is the "
+                        "joined tokens cropped to 40 (ours: 20 per text), --slerp interpolates every dim "
+                        "linearly (ours slerps the rotations), every segment is decoded on its own, "
+                        "temperature 1 (docs/official-checkpoints.md)")
     parser.add_argument("--slerp", action="store_true", help="apply the official Slerp at the boundaries")
     add_temperature(parser, 1.0)  # the paper's sampling
     add_refined_decoder(parser)
@@ -159,6 +164,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     from seqmotion.training.datasets import training_normalizer
 
     temperature = check_temperature(args.temperature)  # before the slow loads
+    official = args.protocol == "official"
+    if official and (args.joint_decoding or temperature != 1.0):
+        raise InputError("--protocol official decodes every segment on its own at temperature 1: drop "
+                         "--joint-decoding / --temperature")
     if args.label_seeds < 0:
         raise InputError(f"--label-seeds must be >= 0, got {args.label_seeds}")
     if args.threads is not None:
@@ -175,7 +184,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     protocol_config = ProtocolConfig(replications=args.replications, mm_repeats=args.mm_repeats,
                                      mm_times=min(10, args.mm_repeats), seed=args.seed)
     evaluator, normalizer, words = _load_evaluator(args)
-    pairs = load_test_pairs(str(args.data), args.split, min_pairs=protocol_config.batch_size)
+    pairs = load_test_pairs(str(args.data), args.split, min_pairs=protocol_config.batch_size,
+                            official_text_crop=official)
     samples = load_sequential(args.data, args.split)
     # Label following needs the built-in corpus's structured labels; other data skips it.
     labelled = samples if samples and all(seg.label is not None for s in samples for seg in s.segments) else []
@@ -189,7 +199,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                                                         refined_decoder=not args.no_refined_decoder,
                                                         **text_encoder_sources(args))
         source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
-                                 temperature=temperature)
+                                 temperature=temperature, linear_slerp=official)
         log.info("evaluating %s (%s) on %d test pairs, %d replications", name, folder, len(pairs),
                  protocol_config.replications)
         # What differs from the paper's model is part of what was measured: say so in the row's name.

@@ -108,8 +108,13 @@ class TestPair:
         return len(self.features_a) // UNIT_LENGTH, len(self.features_b) // UNIT_LENGTH
 
 
-def load_test_pairs(root: str, split: str = "test", min_pairs: int = 32) -> list[TestPair]:
-    """Every adjacent pair of ``split`` of a sequential dataset (the built-in corpus, BABEL-TEACH, STDM)."""
+def load_test_pairs(root: str, split: str = "test", min_pairs: int = 32,
+                    official_text_crop: bool = False) -> list[TestPair]:
+    """Every adjacent pair of ``split`` of a sequential dataset (the built-in corpus, BABEL-TEACH, STDM).
+
+    The evaluator's text is A's tokens then B's, each cropped to 20; ``official_text_crop``
+    crops the joined tokens to 40 instead, as the official evaluation does.
+    """
     samples = load_sequential(root, split)
     pairs = []
     for sample in samples:
@@ -122,7 +127,8 @@ def load_test_pairs(root: str, split: str = "test", min_pairs: int = 32) -> list
             if a.label is not None and b.label is not None:
                 labels = (SegmentLabel.from_json(a.label), SegmentLabel.from_json(b.label))
             tagged = pair_tagged_text(" ".join(a.caption.tokens) or a.caption.text,
-                                      " ".join(b.caption.tokens) or b.caption.text)
+                                      " ".join(b.caption.tokens) or b.caption.text,
+                                      crop="joined" if official_text_crop else "each")
             pairs.append(TestPair(f"{sample.name}:{k}", a.caption.text, b.caption.text, tagged,
                                   np.asarray(a.features[crop_a]), np.asarray(b.features[crop_b]), labels))
     if len(pairs) < min_pairs:
@@ -155,10 +161,11 @@ class ModelPairSource:
     """Generates the test pairs with a trained model (see the module docstring for each mode)."""
 
     def __init__(self, pipeline, slerp: bool = False, joint_decoding: bool = False, batch: int = 128,
-                 temperature: float = 1.0) -> None:
+                 temperature: float = 1.0, linear_slerp: bool = False) -> None:
         self.pipeline = pipeline
         self.model: SequentialMotionGenerator = pipeline.model
         self.slerp = slerp
+        self.linear_slerp = linear_slerp
         self.temperature = check_temperature(temperature)
         self.joint_decoding = joint_decoding
         self.batch = batch
@@ -176,7 +183,8 @@ class ModelPairSource:
         if self.model.config.mode == "t2m_joint":
             return self._generate_joint(pairs, counts_a, counts_b, seed)
         stream = self.pipeline.stream(batch=len(pairs), seed=seed, slerp=self.slerp,
-                                      joint_decoding=self.joint_decoding, temperature=self.temperature)
+                                      joint_decoding=self.joint_decoding, temperature=self.temperature,
+                                      linear_slerp=self.linear_slerp)
         stream.add_segment([p.text_a for p in pairs], counts_a)
         stream.add_segment([p.text_b for p in pairs], counts_b)
         return [(np.concatenate(segments), len(segments[0])) for segments in stream.segments]

@@ -59,14 +59,20 @@ def pos_index(word: str, tag: str) -> int:
     return _POS_INDEX.get(VIP_GROUP_OF_WORD.get(word, tag), _OTHER)
 
 
-def pair_tagged_text(first_tagged: str, second_tagged: str, max_words_each: int = 20) -> str:
-    """The evaluator text for two adjacent segments: first's tokens then second's, each cropped.
+def pair_tagged_text(first_tagged: str, second_tagged: str, max_words_each: int = 20,
+                     crop: Literal["each", "joined"] = "each") -> str:
+    """The evaluator text for two adjacent segments: first's tokens then second's, cropped.
 
-    The paper's code writes such a caption as ``"A --> B"``; the separator lives only in that
-    human-readable caption, not in the tagged token stream (no ``-->`` token is added).
+    ``crop="each"`` keeps at most ``max_words_each`` tokens of each text, so a long first text
+    cannot crowd out the second; ``"joined"`` crops the joined tokens to ``2 * max_words_each``,
+    as the official evaluation does. The paper's code writes such a caption as ``"A --> B"``;
+    the separator lives only in that human-readable caption, not in the tagged token stream (no
+    ``-->`` token is added).
     """
     if not isinstance(max_words_each, int) or max_words_each < 1:
         raise InputError(f"max_words_each must be a positive integer, got {max_words_each!r}")
+    if crop not in ("each", "joined"):
+        raise InputError(f"crop must be 'each' or 'joined', got {crop!r}")
     halves = []
     for name, text in (("first", first_tagged), ("second", second_tagged)):
         if not isinstance(text, str):
@@ -74,8 +80,8 @@ def pair_tagged_text(first_tagged: str, second_tagged: str, max_words_each: int 
         pairs = parse_tagged_tokens(text)
         if not pairs:
             raise InputError(f"the {name} text has no words: {text!r}")
-        halves.extend(pairs[:max_words_each])
-    return _join_tagged(halves)
+        halves.extend(pairs[:max_words_each] if crop == "each" else pairs)
+    return _join_tagged(halves if crop == "each" else halves[: 2 * max_words_each])
 
 
 class GloveWordFeatures:

@@ -302,7 +302,8 @@ class SequentialMotionGenerator(nn.Module):
 
         ``teacher_forcing`` None draws it per segment with ``config.teacher_forcing_ratio`` (from
         torch's global RNG); validation passes False, and ``use_prior=True`` decodes from the
-        prior's z as the official validation does. ``use_prior`` None draws it per segment with
+        prior's z as generation does (the official validation decodes the posterior's, without
+        teacher forcing: ``use_prior=False``). ``use_prior`` None draws it per segment with
         ``config.prior_ratio`` (0 in the paper: training always decodes the posterior's z).
         Decoding the prior's z trains the path generation takes: text and history to z to motion.
         """

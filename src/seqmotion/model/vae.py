@@ -169,7 +169,7 @@ class TemporalVAE(nn.Module):
                    prior_mean_only: bool = False) -> TrainStep:
         """One teacher-side step: posterior and prior statistics, and the code from posterior z.
 
-        ``use_prior`` decodes from the prior's z instead (the official validation pass); ``noise``
+        ``use_prior`` decodes from the prior's z instead (our validation pass); ``noise``
         is ε for whichever distribution is sampled. ``prior_mean_only`` (with ``use_prior``) keeps
         the losses of this step off the prior's variance (``prior_path_scope="prior_mean"``; the
         caller freezes the decoders).

@@ -113,6 +113,15 @@ def _option_value(value: str) -> Any:
     return value
 
 
+def official_switches(source: OfficialSource) -> dict[str, Any]:
+    """The :class:`ModelConfig` fields that make a model compute as the official ``source`` code."""
+    return {
+        "time_to_arrival": "official" if source == "st2m" else "remaining",
+        "flip_backward_words": True, "first_query": "generator_state", "attention_padding_mask": False,
+        "curriculum_patience": 4, "curriculum_min_stage_items": 32, "validation_latent": "posterior",
+    }
+
+
 def convert_checkpoint(source: OfficialSource, run_dir: str | Path, out: str | Path,
                        decomp_dir: str | Path | None = None, checkpoint_file: str = "latest.tar",
                        normalizer_dir: str | Path | None = None) -> ConversionResult:
@@ -238,11 +247,8 @@ def _config_from(source: OfficialSource, options: Mapping[str, Any], official: M
         max_positions=_table_rows(official, "seq_dec.positional_encoder.pe", 300),
         lambda_kl=float(options.get("lambda_kld", 0.01)),
         teacher_forcing_ratio=float(options.get("tf_ratio", 0.4)),
-        # The official behaviour throughout.
-        time_to_arrival="official" if source == "st2m" else "remaining",
-        flip_backward_words=True, first_query="generator_state", attention_padding_mask=False,
-        curriculum_patience=4, curriculum_min_stage_items=32, validation_latent="posterior",
         curriculum_start_snippets=_BABEL_START_SNIPPETS if "BABEL" in dataset.upper() else _DEFAULT_START_SNIPPETS,
+        **official_switches(source),
     )
     if source == "st2m":
         layers = {int(m.group(1)) for k in official

@@ -235,6 +235,7 @@ class GenerationStream:
     joint_decoding: bool = True
     temperature: float = DEFAULT_TEMPERATURE  # scale of the prior's sampling noise (see generate_segment)
     resolve_references: bool = True  # read "now the other hand" as the explicit text (see .references)
+    linear_slerp: bool = False  # the official Slerp: every dim linear, rotations included (see .slerp)
     previous_texts: list[str] | None = None  # one per sample, as the model read them
     previous_codes: torch.Tensor | None = None  # (B, N, C) codes of the last generated segment
     previous_counts: torch.Tensor | None = None  # (B,) how many of them are real
@@ -328,7 +329,8 @@ class GenerationStream:
                 revised = motion[b, context_frames - PROVISIONAL_FRAMES : context_frames]
                 segments[-1] = np.concatenate([segments[-1][:-PROVISIONAL_FRAMES], revised])
             if with_gap:
-                features = np.concatenate([fill_gap(segments[-1][-1], features[0], UNIT_LENGTH), features])
+                gap = fill_gap(segments[-1][-1], features[0], UNIT_LENGTH, self.linear_slerp)
+                features = np.concatenate([gap, features])
             segments.append(features)
         self.previous_texts = texts
         self.previous_codes = segment.codes
@@ -491,10 +493,14 @@ class SequentialMotionPipeline:
         return motions
 
     def stream(self, batch: int = 1, seed: int | None = 0, slerp: bool = False, joint_decoding: bool = True,
-               temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True) -> GenerationStream:
-        """A fresh :class:`GenerationStream` of ``batch`` motions (the low-level engine)."""
+               temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True,
+               linear_slerp: bool = False) -> GenerationStream:
+        """A fresh :class:`GenerationStream` of ``batch`` motions (the low-level engine).
+
+        ``linear_slerp`` makes ``slerp`` the official one, every dim interpolated linearly.
+        """
         return GenerationStream(self, batch, resolve_seed(seed), bool(slerp), bool(joint_decoding), temperature,
-                                bool(resolve_references))
+                                bool(resolve_references), bool(linear_slerp))
 
     def session(self, seed: int | None = 0, slerp: bool = False, joint_decoding: bool = True,
                 temperature: float = DEFAULT_TEMPERATURE, resolve_references: bool = True) -> GenerationSession:

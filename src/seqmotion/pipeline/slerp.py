@@ -13,6 +13,7 @@ quaternions and slerped, as TEACH does for its SMPL rotations. Linear blending o
 is not a rotation between the two poses (it only becomes one after Gram-Schmidt, along a
 different path). Velocities are interpolated, not positions, so the root trajectory integrated
 from them stays continuous; the joint positions (RIC) are blended linearly like translations.
+``linear=True`` is the official choice, every dim linear (``evaluate --protocol official``).
 """
 
 from __future__ import annotations
@@ -34,10 +35,11 @@ def interpolation_weights(window: int = SLERP_WINDOW) -> np.ndarray:
     return np.linspace(0.0, 1.0, window + 2)[1:-1]
 
 
-def fill_gap(before: np.ndarray, after: np.ndarray, window: int = SLERP_WINDOW) -> np.ndarray:
+def fill_gap(before: np.ndarray, after: np.ndarray, window: int = SLERP_WINDOW, linear: bool = False) -> np.ndarray:
     """The ``window`` frames (window, 263) between feature frames ``before`` and ``after`` (263,).
 
-    Rotations are slerped (shortest path), everything else is interpolated linearly.
+    Rotations are slerped (shortest path), everything else is interpolated linearly; with
+    ``linear`` every dim is, as the official code does.
     """
     before = np.asarray(before, dtype=np.float64)
     after = np.asarray(after, dtype=np.float64)
@@ -47,6 +49,8 @@ def fill_gap(before: np.ndarray, after: np.ndarray, window: int = SLERP_WINDOW) 
         raise InputError(f"the slerp window must be at least one frame, got {window}")
     weights = interpolation_weights(window)
     frames = (1.0 - weights)[:, None] * before + weights[:, None] * after
+    if linear:
+        return frames
     rotations_before = cont6d_to_quat(before[layout.ROT6D].reshape(-1, 6))  # (21, 4)
     rotations_after = cont6d_to_quat(after[layout.ROT6D].reshape(-1, 6))
     slerped = qslerp(rotations_before[None], rotations_after[None], np.broadcast_to(weights[:, None], (window, 21)))
@@ -54,7 +58,8 @@ def fill_gap(before: np.ndarray, after: np.ndarray, window: int = SLERP_WINDOW) 
     return frames
 
 
-def fill_gaps(features: np.ndarray, gap_starts: Sequence[int], window: int = SLERP_WINDOW) -> np.ndarray:
+def fill_gaps(features: np.ndarray, gap_starts: Sequence[int], window: int = SLERP_WINDOW,
+              linear: bool = False) -> np.ndarray:
     """A copy of ``features`` (T, 263) with frames ``[g, g + window)`` filled for every ``g`` in ``gap_starts``.
 
     Each gap is filled from frame ``g - 1`` (the previous segment's last frame) and frame
@@ -71,6 +76,6 @@ def fill_gaps(features: np.ndarray, gap_starts: Sequence[int], window: int = SLE
             )
         if start < previous_end:
             raise InputError("slerp gaps must be in increasing order and must not overlap")
-        out[start:start + window] = fill_gap(out[start - 1], out[start + window], window)
+        out[start:start + window] = fill_gap(out[start - 1], out[start + window], window, linear)
         previous_end = start + window
     return out

@@ -14,10 +14,13 @@
   stage S trains on the pairs of at most S snippets, from ``curriculum_start_snippets`` up to 49.
   A stage runs sub-epochs until one of ST2M's rules ends it: ``curriculum_max_sub_epochs``
   sub-epochs, ``curriculum_patience`` sub-epochs without a new minimum of the validation loss,
-  or a validation loss ``curriculum_rise_tolerance`` above the stage's minimum. Validation uses
-  the val pairs within the same limit, free running (no teacher forcing) from the prior, as the
-  official validation. With ``curriculum=False`` a single stage trains on every length from the
-  start, under the same stopping rule.
+  or a validation loss ``curriculum_rise_tolerance`` above the stage's minimum. A stage with
+  fewer than ``curriculum_min_stage_items`` training or validation pairs is skipped (the
+  official code: 32). Validation uses the val pairs within the same limit, free running (no
+  teacher forcing) and, by default, decoding the prior's z as generation does; the official
+  validation decodes the posterior's z instead (``validation_latent="posterior"``). With
+  ``curriculum=False`` a single stage trains on every length from the start, under the same
+  stopping rule.
 """
 
 from __future__ import annotations
@@ -90,6 +93,7 @@ class LengthCurriculum:
     patience: int
     rise_tolerance: float
     final_max_sub_epochs: int | None = None  # the last stage's cap; None = max_sub_epochs
+    min_stage_items: int = 1  # a stage with fewer training or validation pairs is skipped
 
     def sub_epoch_cap(self, stage_index: int) -> int:
         """Most sub-epochs stage ``stage_index`` may run."""
@@ -107,7 +111,8 @@ class LengthCurriculum:
         return cls(stages=curriculum_stages(model_config, train_config.curriculum_step),
                    max_sub_epochs=max_sub_epochs, patience=model_config.curriculum_patience,
                    rise_tolerance=model_config.curriculum_rise_tolerance,
-                   final_max_sub_epochs=None if final is None else min(final, model_config.curriculum_max_sub_epochs))
+                   final_max_sub_epochs=None if final is None else min(final, model_config.curriculum_max_sub_epochs),
+                   min_stage_items=model_config.curriculum_min_stage_items)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -272,8 +277,10 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
         output = network(batch.first, batch.second)
         return output.loss, output.losses.as_floats()
 
+    validation_prior = model_config.validation_latent == "prior"
+
     def eval_step(network: nn.Module, batch: PairBatch) -> dict[str, float]:
-        output = network.forward_pair(batch.first, batch.second, teacher_forcing=False, use_prior=True)
+        output = network.forward_pair(batch.first, batch.second, teacher_forcing=False, use_prior=validation_prior)
         return output.losses.as_floats()
 
     def save() -> None:
@@ -360,6 +367,11 @@ def _segmented_training(loop: TrainingLoop, config: GeneratorTrainConfig, curric
         subset = train_set.subset_up_to(limit)
         if len(subset) < minimum:
             log.info("no training pair within %d snippets; next stage", limit)
+            state = state.next_stage(curriculum)
+            continue
+        small = curriculum.min_stage_items
+        if small > 1 and (len(subset) < small or len(val_set.subset_up_to(limit)) < small):
+            log.info("fewer than %d training or validation pairs within %d snippets; next stage", small, limit)
             state = state.next_stage(curriculum)
             continue
         epoch = loop.train_epoch(subset, collate, max_batches=config.sub_epoch_steps,
