@@ -972,3 +972,17 @@ def test_official_curriculum_skips_small_stages_and_validates_on_the_posterior(
     # loss, another validation loss.
     assert runs["posterior"][0]["train_loss"] == runs["ours"][0]["train_loss"]
     assert float(runs["posterior"][0]["val_loss"]) != float(runs["ours"][0]["val_loss"])
+
+
+def test_generator_and_decoder_stages_train_with_a_mirrored_posterior(small_data: Path, trained_autoencoder: Path,
+                                                                      tmp_path: Path) -> None:
+    mirrored = dataclasses.replace(TINY, posterior_mirror_ratio=0.5)
+    run = fresh_folder(trained_autoencoder, tmp_path / "run")
+    (run / "model_config.json").unlink()
+    result = train_generator(small_data, run, mirrored, tiny_generator_config(epochs=1),
+                             text_features=fake_cache(mirrored))
+    assert result.steps > 0 and np.isfinite(result.metrics["val_loss"])
+    assert ModelConfig.load(run / "model_config.json").posterior_mirror_ratio == 0.5
+    refined = train_decoder(small_data, run, mirrored, train_preset("decoder", "tiny"),
+                            text_features=fake_cache(mirrored))
+    assert refined.steps == 6 and "val_generated_total" in refined.metrics

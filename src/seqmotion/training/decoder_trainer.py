@@ -140,6 +140,7 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     generator = SequentialMotionGenerator(model_config, cache)
     _load_generator(generator, generator_file)
     model = DecoderRefiner(generator, train_config.lambda_velocity, train_config.generated_weight).to(device)
+    generator.set_feature_normalizer(normalizer)  # the posterior reads as it was trained (posterior_mirror_ratio)
     optimizer = torch.optim.Adam(generator.autoencoder.decoder.parameters(), lr=train_config.lr)
 
     def train_step(network: nn.Module, batch: RefinementBatch) -> tuple[torch.Tensor, dict[str, float]]:
