@@ -376,3 +376,21 @@ def test_evaluate_and_quality_say_when_a_refined_decoder_decodes(corpus: Path, e
         assert quality_main(["--model", str(run), "--data", str(corpus), "--max-sequences", "2",
                              "--spread-sequences", "0", "--json", str(report), *flags]) == 0
         assert json.loads(report.read_text())["refined_decoder"] is refined
+
+
+def test_official_protocol_pieces(corpus: Path, tiny_model: Path) -> None:
+    """--protocol official: joined 40-token evaluator texts, linear Slerp, each pair as if alone."""
+    ours = load_test_pairs(str(corpus), min_pairs=4)
+    official = load_test_pairs(str(corpus), min_pairs=4, official_text_crop=True)
+    assert [p.name for p in ours] == [p.name for p in official]
+    assert all(p.tagged_a and p.tagged_b for p in official)
+    assert all(len(p.tagged.split()) <= 40 for p in official)
+    pipe = SequentialMotionPipeline.from_pretrained(tiny_model, device="cpu")
+    pairs = ours[:3]
+    source = ModelPairSource(pipe, slerp=True, linear_slerp=True, batch_of_one=True)
+    weights = np.array([1, 2, 3, 4]) / 5
+    batched = source.generate(pairs, seed=0)
+    for features, boundary in batched:
+        before, after = features[boundary - 1].astype(np.float64), features[boundary + 4].astype(np.float64)
+        np.testing.assert_allclose(features[boundary:boundary + 4], (1 - weights)[:, None] * before
+                                   + weights[:, None] * after, atol=1e-5)

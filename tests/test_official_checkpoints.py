@@ -238,3 +238,72 @@ def test_official_protocol_refuses_our_generation_choices(tmp_path: Path, capsys
 
     assert main(["evaluate", "--protocol", "official", "--joint-decoding", "--data", str(tmp_path)]) == 2
     assert "--protocol official decodes every segment on its own" in capsys.readouterr().err
+
+
+def test_masked_batch_gives_each_sample_its_batch_of_one_output(tmp_path: Path) -> None:
+    """The official evaluation generates one pair at a time; a masked batch reproduces that."""
+    model, text = _converted_model(tmp_path, "st2m")
+    case = _load_case("st2m")["second"]
+    inputs = case["inputs"]
+    texts, previous = text.add_case("second", inputs)
+    history, eps = inputs["his_movements"], case["eps"]
+    batch = model.generate_segment(texts, inputs["mov_len"], prev_texts=previous, prev_codes=history,
+                                   prev_lengths=torch.tensor([12, 12]), noise=eps, mask_padding=True)
+    for i in range(2):
+        alone = model.generate_segment(texts[i:i + 1], inputs["mov_len"], prev_texts=previous[i:i + 1],
+                                       prev_codes=history[i:i + 1], prev_lengths=torch.tensor([12]),
+                                       noise=eps[:, i:i + 1])  # unmasked, as converted: no padding alone
+        torch.testing.assert_close(batch.codes[i:i + 1], alone.codes, atol=1e-5, rtol=0)
+    # The shorter text does meet padding in the unmasked batch (the recorded official call).
+    unmasked = model.generate_segment(texts, inputs["mov_len"], prev_texts=previous, prev_codes=history,
+                                      prev_lengths=torch.tensor([12, 12]), noise=eps)
+    assert (unmasked.codes[1] - batch.codes[1]).abs().max() > 100 * TOLERANCE
+
+
+def test_decomp_run_cross_checks_the_encoder_and_is_recorded(tmp_path: Path) -> None:
+    import json
+
+    run = _official_run(tmp_path, "st2m")
+    decomp = tmp_path / "Decomp_SP001_SM001_H512"
+    (decomp / "model").mkdir(parents=True)
+    shutil.copy(FIXTURES / "st2m_decomp_small.tar", decomp / "model" / "latest.tar")
+    result = convert_checkpoint("st2m", run, tmp_path / "model", decomp_dir=decomp)
+    record = json.loads((result.model_dir / "conversion.json").read_text())
+    assert record["decomp_file"].endswith("latest.tar") and len(record["decomp_sha256"]) == 64
+    assert len(record["opt_sha256"]) == 64
+    with pytest.raises(CheckpointError, match=r"autoencoder checkpoint \(--decomp\) not found"):
+        convert_checkpoint("st2m", run, tmp_path / "other", decomp_dir=tmp_path)
+    with pytest.raises(InputError, match="not empty"):
+        convert_checkpoint("st2m", run, tmp_path / "model")
+
+
+@pytest.mark.parametrize(("module", "key", "value", "message"), [
+    ("tran_infer", "seqTransEncoder.layers.0.self_attn.in_proj_weight", None, "no tensor"),
+    ("seq_pri", "mu_net.weight", None, "no tensor"),
+    ("tran_infer", "trans_token_1", torch.zeros(3), "not a well-formed"),
+    ("seq_dec", "positional_encoder.pe", torch.zeros(()), "not a well-formed|sinusoid"),
+])
+def test_malformed_official_files_are_one_line_errors(tmp_path: Path, module: str, key: str,
+                                                      value: torch.Tensor | None, message: str) -> None:
+    run = _official_run(tmp_path, "st2m")
+    checkpoint = torch.load(run / "model" / "latest.tar", weights_only=True)
+    if value is None:
+        checkpoint[module].pop(key)
+    else:
+        checkpoint[module][key] = value
+    torch.save(checkpoint, run / "model" / "latest.tar")
+    with pytest.raises(CheckpointError, match=message):
+        convert_checkpoint("st2m", run, tmp_path / "out")
+
+
+def test_opt_file_options_are_checked(tmp_path: Path) -> None:
+    run = _official_run(tmp_path, "t2m")
+    text = (run / "opt.txt").read_text()
+    (run / "opt.txt").write_text(text.replace("lambda_kld: 0.005", "lambda_kld: lots"))
+    with pytest.raises(CheckpointError, match="lambda_kld must be a non-negative number"):
+        convert_checkpoint("t2m", run, tmp_path / "out")
+    (run / "opt.txt").write_text(text.replace("unit_length: 4", "unit_length: 4\ndim_pose: 251"))
+    with pytest.raises(CheckpointError, match="dim_pose = 251"):
+        convert_checkpoint("t2m", run, tmp_path / "out")
+    (run / "opt.txt").write_text(text.replace("early_stop_count: 3", "early_stop_count: 5"))
+    assert convert_checkpoint("t2m", run, tmp_path / "out").config.curriculum_patience == 6

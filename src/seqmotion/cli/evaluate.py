@@ -199,7 +199,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                                                         refined_decoder=not args.no_refined_decoder,
                                                         **text_encoder_sources(args))
         source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
-                                 temperature=temperature, linear_slerp=official)
+                                 temperature=temperature, linear_slerp=official, batch_of_one=official)
         log.info("evaluating %s (%s) on %d test pairs, %d replications", name, folder, len(pairs),
                  protocol_config.replications)
         # What differs from the paper's model is part of what was measured: say so in the row's name.

@@ -99,6 +99,8 @@ class TestPair:
     text_a: str
     text_b: str
     tagged: str  # the evaluator's text: A's tokens then B's
+    tagged_a: str  # A's and B's own word/POS tokens (what a GloVe-reading generator reads)
+    tagged_b: str
     features_a: np.ndarray
     features_b: np.ndarray
     labels: tuple[SegmentLabel, SegmentLabel] | None
@@ -126,10 +128,10 @@ def load_test_pairs(root: str, split: str = "test", min_pairs: int = 32,
             labels = None
             if a.label is not None and b.label is not None:
                 labels = (SegmentLabel.from_json(a.label), SegmentLabel.from_json(b.label))
-            tagged = pair_tagged_text(" ".join(a.caption.tokens) or a.caption.text,
-                                      " ".join(b.caption.tokens) or b.caption.text,
-                                      crop="joined" if official_text_crop else "each")
-            pairs.append(TestPair(f"{sample.name}:{k}", a.caption.text, b.caption.text, tagged,
+            tagged_a = " ".join(a.caption.tokens) or a.caption.text
+            tagged_b = " ".join(b.caption.tokens) or b.caption.text
+            tagged = pair_tagged_text(tagged_a, tagged_b, crop="joined" if official_text_crop else "each")
+            pairs.append(TestPair(f"{sample.name}:{k}", a.caption.text, b.caption.text, tagged, tagged_a, tagged_b,
                                   np.asarray(a.features[crop_a]), np.asarray(b.features[crop_b]), labels))
     if len(pairs) < min_pairs:
         raise InputError(f"split {split!r} of {root} has {len(pairs)} adjacent pairs; the protocol needs at least "
@@ -161,11 +163,15 @@ class ModelPairSource:
     """Generates the test pairs with a trained model (see the module docstring for each mode)."""
 
     def __init__(self, pipeline, slerp: bool = False, joint_decoding: bool = False, batch: int = 128,
-                 temperature: float = 1.0, linear_slerp: bool = False) -> None:
+                 temperature: float = 1.0, linear_slerp: bool = False, batch_of_one: bool = False) -> None:
         self.pipeline = pipeline
         self.model: SequentialMotionGenerator = pipeline.model
         self.slerp = slerp
         self.linear_slerp = linear_slerp
+        # The official evaluation generates one pair at a time, so no text ever meets another's
+        # padding; masked attention over a batch gives exactly those outputs, also for a model
+        # whose attention is unmasked (attention_padding_mask=False).
+        self.mask_padding = True if batch_of_one else None
         self.temperature = check_temperature(temperature)
         self.joint_decoding = joint_decoding
         self.batch = batch
@@ -185,8 +191,8 @@ class ModelPairSource:
         stream = self.pipeline.stream(batch=len(pairs), seed=seed, slerp=self.slerp,
                                       joint_decoding=self.joint_decoding, temperature=self.temperature,
                                       linear_slerp=self.linear_slerp)
-        stream.add_segment([p.text_a for p in pairs], counts_a)
-        stream.add_segment([p.text_b for p in pairs], counts_b)
+        stream.add_segment([p.text_a for p in pairs], counts_a, [p.tagged_a for p in pairs], self.mask_padding)
+        stream.add_segment([p.text_b for p in pairs], counts_b, [p.tagged_b for p in pairs], self.mask_padding)
         return [(np.concatenate(segments), len(segments[0])) for segments in stream.segments]
 
     def _generate_joint(self, pairs: Sequence[TestPair], counts_a: torch.Tensor, counts_b: torch.Tensor,

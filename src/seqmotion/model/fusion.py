@@ -63,9 +63,13 @@ class SemanticFusion(nn.Module):
         self.scale = 1.0 / math.sqrt(att_dim)
         xavier_init_(self)
 
-    def precompute(self, words: torch.Tensor, lengths: torch.Tensor) -> FusionMemory:
-        """Keys and values of ``words`` (B, L, word_dim) with ``lengths`` (B,) real tokens, once per segment."""
-        if not self.mask_padding:
+    def precompute(self, words: torch.Tensor, lengths: torch.Tensor, mask_padding: bool | None = None) -> FusionMemory:
+        """Keys and values of ``words`` (B, L, word_dim) with ``lengths`` (B,) real tokens, once per segment.
+
+        ``mask_padding`` None follows the layer's setting; True gives every sample what it would
+        get alone in a batch of one, which is the same with or without the mask.
+        """
+        if not (self.mask_padding if mask_padding is None else mask_padding):
             # Unmasked, every position counts: keep exactly the batch's longest text, and mark
             # the padding as valid so the softmax spans it.
             words = words[:, : int(lengths.max())]

@@ -238,10 +238,12 @@ class SequentialMotionGenerator(nn.Module):
     # Conditioning --------------------------------------------------------------------------
 
     def condition(self, texts: Sequence[str], prev_texts: Sequence[str] | None = None,
-                  tagged_texts: Sequence[str] | None = None) -> TextConditioning:
+                  tagged_texts: Sequence[str] | None = None, mask_padding: bool | None = None) -> TextConditioning:
         """Global feature G and fusion memory for current ``texts`` after ``prev_texts`` (None: "start").
 
         In ``t2m_joint`` mode the local encoder reads the joined "previous, current" text instead.
+        ``mask_padding`` overrides ``config.attention_padding_mask`` for this call (True: each
+        sample as if alone, whatever the other texts of the batch).
         """
         cfg = self.config
         cache = self._text_cache()
@@ -259,7 +261,7 @@ class SequentialMotionGenerator(nn.Module):
         device, dtype = self._device_dtype()
         tokens, token_lengths = cache.token_features(local)
         words, summary = self.local_text(tokens.to(device, dtype), token_lengths)
-        memory = self.fusion.precompute(words, token_lengths)
+        memory = self.fusion.precompute(words, token_lengths, mask_padding)
         if cfg.uses_previous_text:
             previous = list(prev_texts) if prev_texts is not None else [START_TEXT] * len(texts)
             global_feature = self.previous_text_projection(cache.sentence_features(previous).to(device, dtype))
@@ -449,7 +451,8 @@ class SequentialMotionGenerator(nn.Module):
                          prev_texts: Sequence[str] | None = None, prev_codes: torch.Tensor | None = None,
                          prev_lengths: torch.Tensor | None = None, tagged_texts: Sequence[str] | None = None,
                          generator: torch.Generator | None = None, temperature: float = 1.0,
-                         decode: bool = True, noise: torch.Tensor | None = None) -> GeneratedSegment:
+                         decode: bool = True, noise: torch.Tensor | None = None,
+                         mask_padding: bool | None = None) -> GeneratedSegment:
         """Generate one segment per text (batched) after ``prev_texts`` / ``prev_codes`` (None: first segment).
 
         ``num_snippets`` is an int or one count per text (frames = 4 × count). Latents come from the
@@ -459,8 +462,9 @@ class SequentialMotionGenerator(nn.Module):
         motion (see :func:`check_temperature`); ``decode=False`` leaves
         ``motion`` None for a caller that decodes the codes itself. ``noise`` (steps, B, z) gives
         the standard-normal draws ε instead of drawing them (to replay a recorded run, such as
-        the official code's). Call ``eval()`` first: in training mode the transition
-        transformer's dropout is active.
+        the official code's). ``mask_padding`` overrides ``config.attention_padding_mask`` (see
+        :meth:`condition`). Call ``eval()`` first: in training mode the transition transformer's
+        dropout is active.
         """
         texts = list(texts)
         batch = len(texts)
@@ -468,7 +472,7 @@ class SequentialMotionGenerator(nn.Module):
             raise InputError("expected at least one text")
         device, dtype = self._device_dtype()
         counts = self._check_num_snippets(num_snippets, batch).to(device)
-        cond = self.condition(texts, prev_texts, tagged_texts)
+        cond = self.condition(texts, prev_texts, tagged_texts, mask_padding)
         start = self.start_codes(batch, prev_codes, prev_lengths).to(dtype)
         steps = int(counts.max())
         positions = self.vae.positional_terms(counts, steps).to(dtype)

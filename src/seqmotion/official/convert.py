@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import math
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -119,7 +120,7 @@ def official_switches(source: OfficialSource) -> dict[str, Any]:
         "time_to_arrival": "official" if source == "st2m" else "remaining",
         "flip_backward_words": True, "first_query": "generator_state", "attention_padding_mask": False,
         "curriculum_patience": 4, "curriculum_min_stage_items": 32, "validation_latent": "posterior",
-    }
+    }  # patience and stage size: the released runs' opt.txt values (early_stop_count 3, batch_size 32)
 
 
 def convert_checkpoint(source: OfficialSource, run_dir: str | Path, out: str | Path,
@@ -135,16 +136,26 @@ def convert_checkpoint(source: OfficialSource, run_dir: str | Path, out: str | P
     weights_path = _generator_file(run, checkpoint_file)
     checkpoint = read_torch_checkpoint(weights_path, "official generator checkpoint")
     official = _flatten_modules(checkpoint, source, weights_path)
-    config = _config_from(source, options, official, weights_path)
-    model = SequentialMotionGenerator(config)
-    state = _map_state_dict(source, official, model, weights_path)
-    model.load_state_dict(state, strict=True)
+    try:
+        config = _config_from(source, options, official, weights_path)
+        model = SequentialMotionGenerator(config)
+        state = _map_state_dict(source, official, model, weights_path)
+        model.load_state_dict(state, strict=True)
+    except (KeyError, IndexError, ValueError, RuntimeError, TypeError) as exc:
+        # A tensor missing from a module the checks above found, or one of an impossible shape.
+        detail = f"no tensor {exc}" if isinstance(exc, KeyError) else f"{type(exc).__name__}: {exc}"
+        raise CheckpointError(f"{weights_path} is not a well-formed official {source.upper()} generator ({detail})"
+                              ) from exc
+    decomp_path = None
     if decomp_dir is not None:
-        _check_decomp(Path(decomp_dir), official)
+        decomp_path = _check_decomp(Path(decomp_dir), official)
     normalizer, normalizer_from = _find_normalizer(run, None if decomp_dir is None else Path(decomp_dir),
                                                    None if normalizer_dir is None else Path(normalizer_dir))
 
     folder = Path(out)
+    if folder.exists() and any(folder.iterdir()):
+        raise InputError(f"{folder} is not empty: convert into a new or empty folder, so no file of another model "
+                         "stays beside the converted one")
     folder.mkdir(parents=True, exist_ok=True)
     config.save(folder / pretrained.MODEL_CONFIG_FILE)
     pretrained.save_normalizer(folder, normalizer)
@@ -157,6 +168,9 @@ def convert_checkpoint(source: OfficialSource, run_dir: str | Path, out: str | P
         "run_dir": str(run.resolve()),
         "generator_file": str(weights_path.resolve()),
         "generator_sha256": file_sha256(weights_path),
+        "opt_sha256": file_sha256(run / "opt.txt"),
+        "decomp_file": None if decomp_path is None else str(decomp_path.resolve()),
+        "decomp_sha256": None if decomp_path is None else file_sha256(decomp_path),
         "normalizer_from": str(normalizer_from.resolve()),
         "options": options,
         "official_values": num_values,
@@ -208,11 +222,18 @@ def _is_converted(key: str) -> bool:
     return not (_RECOMPUTED.match(key) or _FROZEN_CLIP.match(key))
 
 
-def _option(options: Mapping[str, Any], name: str) -> int:
-    value = options[name]
+def _option(options: Mapping[str, Any], name: str, default: int | None = None) -> int:
+    value = options.get(name, default)
     if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
         raise CheckpointError(f"opt.txt: {name} must be a positive integer, got {value!r}")
     return value
+
+
+def _float_option(options: Mapping[str, Any], name: str, default: float) -> float:
+    value = options.get(name, default)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+        raise CheckpointError(f"opt.txt: {name} must be a non-negative number, got {value!r}")
+    return float(value)
 
 
 def _config_from(source: OfficialSource, options: Mapping[str, Any], official: Mapping[str, torch.Tensor],
@@ -235,9 +256,13 @@ def _config_from(source: OfficialSource, options: Mapping[str, Any], official: M
     if size["unit_length"] != 4:
         raise CheckpointError(f"opt.txt: unit_length = {size['unit_length']}; seqmotion's autoencoder needs 4")
     if 2 * size["dim_text_hidden"] != size["dim_dec_hidden"]:
-        raise CheckpointError("opt.txt: 2 * dim_text_hidden must equal dim_dec_hidden, as the official builders "
-                              "require (z2init reads the text feature)")
-    max_frames = options.get("max_motion_length", 196)
+        # ST2M's builders need it (z2init reads the projected CLIP feature); for T2M our sentence
+        # projection stands in as the identity, which needs the same widths.
+        raise CheckpointError("opt.txt: 2 * dim_text_hidden must equal dim_dec_hidden for seqmotion to convert it")
+    if _option(options, "dim_pose", 263) != 263:
+        raise CheckpointError(f"opt.txt: dim_pose = {options['dim_pose']}; seqmotion runs HumanML3D's 263-d "
+                              "features only (a KIT-ML model has 251)")
+    max_frames = _option(options, "max_motion_length", 196)
     dataset = str(options.get("dataset_name", ""))
     fields: dict[str, Any] = dict(
         feature_dim=263, contact_dim=4, unit_length=4, max_segment_frames=int(max_frames),
@@ -245,10 +270,15 @@ def _config_from(source: OfficialSource, options: Mapping[str, Any], official: M
         local_text_encoder="glove", text_hidden_dim=size["dim_text_hidden"], att_dim=size["dim_att_vec"],
         hidden_dim=size["dim_dec_hidden"], latent_dim=size["dim_z"], num_gru_layers=1,
         max_positions=_table_rows(official, "seq_dec.positional_encoder.pe", 300),
-        lambda_kl=float(options.get("lambda_kld", 0.01)),
-        teacher_forcing_ratio=float(options.get("tf_ratio", 0.4)),
+        lambda_kl=_float_option(options, "lambda_kld", 0.01),
+        teacher_forcing_ratio=_float_option(options, "tf_ratio", 0.4),
+        curriculum_max_sub_epochs=_option(options, "max_sub_epoch", 50),
         curriculum_start_snippets=_BABEL_START_SNIPPETS if "BABEL" in dataset.upper() else _DEFAULT_START_SNIPPETS,
-        **official_switches(source),
+        **{**official_switches(source),
+           # The official trainer ends a stage after early_stop_count + 1 non-improving sub-epochs,
+           # and its loaders drop the last incomplete batch, so a stage needs a full batch of pairs.
+           "curriculum_patience": _option(options, "early_stop_count", 3) + 1,
+           "curriculum_min_stage_items": _option(options, "batch_size", 32)},
     )
     if source == "st2m":
         layers = {int(m.group(1)) for k in official
@@ -263,7 +293,7 @@ def _config_from(source: OfficialSource, options: Mapping[str, Any], official: M
         fields.update(mode="st2m", global_text_encoder="clip", num_trans_tokens=len(tokens),
                       trans_layers=max(layers) + 1, trans_heads=_OFFICIAL_TRANSITION_HEADS,
                       trans_ff_dim=int(official["tran_infer.seqTransEncoder.layers.0.linear1.weight"].shape[0]),
-                      trans_dropout=0.1, lambda_trans=float(options.get("lambda_transition", 0.1)))
+                      trans_dropout=0.1, lambda_trans=_float_option(options, "lambda_transition", 0.1))
     else:
         fields.update(mode="t2m", use_l2g=False, use_transition_module=False, lambda_trans=0.0)
     try:
@@ -368,9 +398,10 @@ def _check_table(key: str, value: torch.Tensor, path: Path) -> None:
         raise CheckpointError(f"{path}: {key} is not the standard sinusoid table seqmotion recomputes")
 
 
-def _check_decomp(decomp: Path, official: Mapping[str, torch.Tensor]) -> None:
-    """The autoencoder run must hold the encoder the generator was trained on."""
-    checkpoint = read_torch_checkpoint(_generator_file(decomp, "latest.tar"), "official autoencoder checkpoint")
+def _check_decomp(decomp: Path, official: Mapping[str, torch.Tensor]) -> Path:
+    """The autoencoder run must hold the encoder the generator was trained on; returns its file."""
+    path = decomp / "model" / "latest.tar"
+    checkpoint = read_torch_checkpoint(path, "official autoencoder checkpoint (--decomp)")
     encoder = checkpoint.get("movement_enc")
     if not isinstance(encoder, Mapping):
         raise CheckpointError(f"{decomp}: not an official motion autoencoder run (no movement_enc)")
@@ -381,6 +412,7 @@ def _check_decomp(decomp: Path, official: Mapping[str, torch.Tensor]) -> None:
         if not torch.equal(ours, value):
             log.warning("%s: movement_enc.%s differs from the generator file's mov_enc; the generator's is used",
                         decomp, key)
+    return path
 
 
 def _find_normalizer(run: Path, decomp: Path | None, given: Path | None) -> tuple[Normalizer, Path]:

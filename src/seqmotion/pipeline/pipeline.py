@@ -286,12 +286,14 @@ class GenerationStream:
         return resolved
 
     @torch.inference_mode()
-    def add_segment(self, texts: Sequence[str], counts: torch.Tensor) -> None:
+    def add_segment(self, texts: Sequence[str], counts: torch.Tensor, tagged_texts: Sequence[str] | None = None,
+                    mask_padding: bool | None = None) -> None:
         """Generate one model segment per sample, sample b from ``texts[b]`` with ``counts[b]`` snippets.
 
         The low-level step under :meth:`add`, for callers whose samples follow different texts
         (the evaluation generates a batch of test pairs this way). Estimated durations and text
-        bookkeeping are :meth:`add`'s.
+        bookkeeping are :meth:`add`'s. ``tagged_texts`` are the texts as ``word/POS`` tokens for
+        models with GloVe word features; ``mask_padding`` as in ``generate_segment``.
         """
         texts = list(texts)
         if len(texts) != self.batch or tuple(counts.shape) != (self.batch,):
@@ -313,6 +315,8 @@ class GenerationStream:
             generator=derived_generator(self.seed, _NOISE_STREAM, self.num_segments),
             temperature=self.temperature,
             decode=not seam,  # the seam decode below covers this segment too
+            tagged_texts=tagged_texts,
+            mask_padding=mask_padding,
         )
         motion, context_frames = segment.motion, 0
         if seam:
