@@ -36,9 +36,9 @@ def test_demo_writes_the_continuous_motion(tmp_path, monkeypatch):
     assert (out / "demo.mp4").stat().st_size > 10_000
 
 
-@pytest.mark.xfail(strict=True, reason="the shipped model does not walk at the demo's seed yet (0.08 m; "
-                   "docs/training.md, text following); strict, so a model that passes turns this into a failure "
-                   "to remove the mark")
+@pytest.mark.xfail(strict=True, reason="at the demo's seed the shipped model walks, sits, waves right then left "
+                   "while seated and stands up, but then covers well under 1.5 m (docs/training.md, text "
+                   "following); strict, so a model that passes turns this into a failure to remove the mark")
 def test_demo_does_what_its_texts_say():
     """At the demo's seed the shipped model walks, sits, waves right then left while seated, stands and walks."""
     from seqmotion.evaluation.context import acting_side, classify_state
