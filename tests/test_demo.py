@@ -13,8 +13,10 @@ from seqmotion.pretrained import default_model_dir, resolve_model_dir
 def test_shipped_default_model_is_complete():
     folder = resolve_model_dir("default")
     assert folder == default_model_dir()
-    for name in ("model_config.json", "normalizer.safetensors", "generator.safetensors", "decoder.safetensors",
-                 "length.safetensors"):
+    # No refined decoder: with the shipped generator the stage cost FID and label following
+    # (docs/training.md), so the generator stage's own decoder ships.
+    for name in ("model_config.json", "normalizer.safetensors", "generator.safetensors", "length.safetensors",
+                 "vocabulary.json"):
         assert (folder / name).is_file(), name
     assert sum(p.stat().st_size for p in folder.iterdir()) < 25 * 2**20
 

@@ -397,7 +397,7 @@ class SequentialMotionPipeline:
                         refined_decoder: bool = True, foot_lock: bool = True) -> SequentialMotionPipeline:
         """Load a model folder (``"default"``: the shipped model; see :mod:`seqmotion.pretrained`).
 
-        A folder with a refined decoder (``seqmotion train decoder``; the shipped model has one)
+        A folder with a refined decoder (``seqmotion train decoder``; the shipped model has none)
         decodes with it; ``refined_decoder=False`` keeps the generator stage's own decoder, the
         paper's model (docs/training.md measures both). ``foot_lock=False`` leaves planted feet
         as generated instead of holding them still (:mod:`seqmotion.pipeline.foot_lock`).
