@@ -69,17 +69,14 @@ class SemanticFusion(nn.Module):
         ``mask_padding`` None follows the layer's setting; True gives every sample what it would
         get alone in a batch of one, which is the same with or without the mask.
         """
-        if not (self.mask_padding if mask_padding is None else mask_padding):
+        if self.mask_padding if mask_padding is None else mask_padding:
+            valid = length_mask(lengths.to(words.device), words.shape[1])
+        else:
             # Unmasked, every position counts: keep exactly the batch's longest text, and mark
-            # the padding as valid so the softmax spans it.
+            # its padding as valid so the softmax spans it.
             words = words[:, : int(lengths.max())]
-            return FusionMemory(keys=self.key_proj(words) * self.scale, values=self.value_proj(words),
-                                valid=torch.ones(words.shape[:2], dtype=torch.bool, device=words.device))
-        return FusionMemory(
-            keys=self.key_proj(words) * self.scale,
-            values=self.value_proj(words),
-            valid=length_mask(lengths.to(words.device), words.shape[1]),
-        )
+            valid = torch.ones(words.shape[:2], dtype=torch.bool, device=words.device)
+        return FusionMemory(keys=self.key_proj(words) * self.scale, values=self.value_proj(words), valid=valid)
 
     def forward(self, query: torch.Tensor, memory: FusionMemory) -> torch.Tensor:
         """F_sem for ``query`` (B, query_dim) -> (B, d_sem)."""

@@ -14,9 +14,9 @@ The three GRUs start from hidden states computed from the global text feature (h
 current one: it tells the model where the segment ends.
 
 Official quirks: the ST2M code uses ``tta = 49 - t`` (independent of the segment's length) where
-T2M uses the remaining length; we use the remaining length too, so the model knows
-when to finish (``ModelConfig.time_to_arrival = "official"`` restores ST2M's rule for its
-released checkpoints). T2M's prior / posterior feed the same embedded input to every stacked GRU layer;
+T2M uses the remaining length; we use the remaining length too, so the model knows when to
+finish (``ModelConfig.time_to_arrival = "official"`` restores ST2M's rule for its released
+checkpoints). T2M's prior / posterior feed the same embedded input to every stacked GRU layer;
 ours stack properly (layer l reads layer l-1's output); with the default single layer the two
 agree. μ and log σ² come from one Linear (split in two) instead of two; the function is the same.
 """
@@ -150,10 +150,8 @@ class TemporalVAE(nn.Module):
         """
         steps = torch.arange(num_steps, device=num_snippets.device).unsqueeze(1)
         if self.time_to_arrival == "official":
-            horizon = torch.full_like(num_snippets, self.max_snippets)
-            tta = (horizon.unsqueeze(0) - steps).clamp(0, self.position_table.shape[0] - 1)
-        else:
-            tta = (num_snippets.unsqueeze(0) - steps).clamp(0, self.position_table.shape[0] - 1)
+            num_snippets = torch.full_like(num_snippets, self.max_snippets)
+        tta = (num_snippets.unsqueeze(0) - steps).clamp(0, self.position_table.shape[0] - 1)
         return self.position_table[tta]
 
     def initial_state(self, global_feature: torch.Tensor, with_posterior: bool) -> VAEState:

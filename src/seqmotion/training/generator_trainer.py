@@ -365,13 +365,12 @@ def _segmented_training(loop: TrainingLoop, config: GeneratorTrainConfig, curric
             return state, "epochs", metrics
         limit = state.limit(curriculum)
         subset = train_set.subset_up_to(limit)
-        if len(subset) < minimum:
-            log.info("no training pair within %d snippets; next stage", limit)
-            state = state.next_stage(curriculum)
-            continue
+        # Only an explicit stage size (the official rule) asks the validation pairs too; by
+        # default a short stage validates on the whole val split (below).
         small = curriculum.min_stage_items
-        if small > 1 and (len(subset) < small or len(val_set.subset_up_to(limit)) < small):
-            log.info("fewer than %d training or validation pairs within %d snippets; next stage", small, limit)
+        if len(subset) < max(minimum, small) or (small > 1 and len(val_set.subset_up_to(limit)) < small):
+            log.info("fewer than %d training or validation pairs within %d snippets; next stage",
+                     max(minimum, small), limit)
             state = state.next_stage(curriculum)
             continue
         epoch = loop.train_epoch(subset, collate, max_batches=config.sub_epoch_steps,
