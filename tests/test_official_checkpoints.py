@@ -273,8 +273,13 @@ def test_decomp_run_cross_checks_the_encoder_and_is_recorded(tmp_path: Path) -> 
     assert len(record["opt_sha256"]) == 64
     with pytest.raises(CheckpointError, match=r"autoencoder checkpoint \(--decomp\) not found"):
         convert_checkpoint("st2m", run, tmp_path / "other", decomp_dir=tmp_path)
-    with pytest.raises(InputError, match="not empty"):
+    with pytest.raises(InputError, match="not an empty folder"):
         convert_checkpoint("st2m", run, tmp_path / "model")
+    # An existing empty folder is fine, and nothing is left beside the result.
+    (tmp_path / "empty").mkdir()
+    convert_checkpoint("st2m", run, tmp_path / "empty")
+    assert sorted(p.name for p in (tmp_path / "empty").iterdir()) == sorted(p.name for p in result.model_dir.iterdir())
+    assert not list(tmp_path.glob(".*converting-*"))
 
 
 @pytest.mark.parametrize(("module", "key", "value", "message"), [

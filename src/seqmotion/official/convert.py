@@ -28,7 +28,10 @@ import dataclasses
 import json
 import logging
 import math
+import os
 import re
+import shutil
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
@@ -115,12 +118,13 @@ def _option_value(value: str) -> Any:
 
 
 def official_switches(source: OfficialSource) -> dict[str, Any]:
-    """The :class:`ModelConfig` fields that make a model compute as the official ``source`` code."""
+    """The :class:`ModelConfig` fields that make a model compute and validate as the official
+    ``source`` code (the curriculum's patience and stage size come from each run's ``opt.txt``)."""
     return {
         "time_to_arrival": "official" if source == "st2m" else "remaining",
         "flip_backward_words": True, "first_query": "generator_state", "attention_padding_mask": False,
-        "curriculum_patience": 4, "curriculum_min_stage_items": 32, "validation_latent": "posterior",
-    }  # patience and stage size: the released runs' opt.txt values (early_stop_count 3, batch_size 32)
+        "validation_latent": "posterior",
+    }
 
 
 def convert_checkpoint(source: OfficialSource, run_dir: str | Path, out: str | Path,
@@ -132,6 +136,10 @@ def convert_checkpoint(source: OfficialSource, run_dir: str | Path, out: str | P
     run = Path(run_dir)
     if not run.is_dir():
         raise InputError(f"official run folder not found: {run}")
+    folder = Path(out)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise InputError(f"{folder} is not an empty folder: convert into a new or empty one, so no file of another "
+                         "model stays beside the converted one")
     options = read_opt_file(run / "opt.txt")
     weights_path = _generator_file(run, checkpoint_file)
     checkpoint = read_torch_checkpoint(weights_path, "official generator checkpoint")
@@ -152,16 +160,6 @@ def convert_checkpoint(source: OfficialSource, run_dir: str | Path, out: str | P
     normalizer, normalizer_from = _find_normalizer(run, None if decomp_dir is None else Path(decomp_dir),
                                                    None if normalizer_dir is None else Path(normalizer_dir))
 
-    folder = Path(out)
-    if folder.exists() and any(folder.iterdir()):
-        raise InputError(f"{folder} is not empty: convert into a new or empty folder, so no file of another model "
-                         "stays beside the converted one")
-    folder.mkdir(parents=True, exist_ok=True)
-    config.save(folder / pretrained.MODEL_CONFIG_FILE)
-    pretrained.save_normalizer(folder, normalizer)
-    weights = model.state_dict()
-    save_weights(folder / pretrained.GENERATOR_FILE, weights)
-    save_weights(folder / pretrained.AUTOENCODER_FILE, model.autoencoder.state_dict())
     num_values = sum(int(v.numel()) for k, v in official.items() if _is_converted(k))
     record = {
         "converted_from": source,
@@ -176,10 +174,30 @@ def convert_checkpoint(source: OfficialSource, run_dir: str | Path, out: str | P
         "official_values": num_values,
         "note": "official-behaviour switches set; see docs/official-checkpoints.md",
     }
-    with atomic_write(folder / CONVERSION_RECORD_FILE) as handle:
-        handle.write(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    _write_model_folder(folder, config, normalizer, model, record)
     log.info("converted %s run %s (%d values) -> %s", source, run, num_values, folder)
     return ConversionResult(model_dir=folder, config=config, source=source, num_values=num_values)
+
+
+def _write_model_folder(folder: Path, config: ModelConfig, normalizer: Normalizer, model: SequentialMotionGenerator,
+                        record: Mapping[str, Any]) -> None:
+    """Write the folder's files beside it and rename them into place together, so a killed
+    conversion leaves no half-written model folder (only a hidden ``.converting-*`` one)."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.converting-", dir=folder.parent))
+    try:
+        config.save(staging / pretrained.MODEL_CONFIG_FILE)
+        pretrained.save_normalizer(staging, normalizer)
+        save_weights(staging / pretrained.GENERATOR_FILE, model.state_dict())
+        save_weights(staging / pretrained.AUTOENCODER_FILE, model.autoencoder.state_dict())
+        with atomic_write(staging / CONVERSION_RECORD_FILE) as handle:
+            handle.write(json.dumps(record, indent=2, sort_keys=True) + "\n")
+        if folder.exists():
+            folder.rmdir()  # empty (checked before any work)
+        os.replace(staging, folder)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging)
 
 
 # Reading ---------------------------------------------------------------------------------
@@ -274,11 +292,11 @@ def _config_from(source: OfficialSource, options: Mapping[str, Any], official: M
         teacher_forcing_ratio=_float_option(options, "tf_ratio", 0.4),
         curriculum_max_sub_epochs=_option(options, "max_sub_epoch", 50),
         curriculum_start_snippets=_BABEL_START_SNIPPETS if "BABEL" in dataset.upper() else _DEFAULT_START_SNIPPETS,
-        **{**official_switches(source),
-           # The official trainer ends a stage after early_stop_count + 1 non-improving sub-epochs,
-           # and its loaders drop the last incomplete batch, so a stage needs a full batch of pairs.
-           "curriculum_patience": _option(options, "early_stop_count", 3) + 1,
-           "curriculum_min_stage_items": _option(options, "batch_size", 32)},
+        **official_switches(source),
+        # The official trainer ends a stage after early_stop_count + 1 non-improving sub-epochs,
+        # and its loaders drop the last incomplete batch, so a stage needs a full batch of pairs.
+        curriculum_patience=_option(options, "early_stop_count", 3) + 1,
+        curriculum_min_stage_items=_option(options, "batch_size", 32),
     )
     if source == "st2m":
         layers = {int(m.group(1)) for k in official
