@@ -7,7 +7,7 @@
 What is measured, per preset and precision, each in a fresh process (so peak memory is its own):
 
 * **model frames/s**: ``generate_segment`` chained over full 196-frame segments with cached
-  text features, as the issue's reference numbers for the official generator are measured
+  text features, as reference numbers for the official generator are measured
   (text encoding excluded);
 * **pipeline frames/s**: the whole ``pipe(...)`` call over full segments, de-normalisation and
   joint recovery included;
@@ -43,11 +43,13 @@ from typing import Any
 import numpy as np
 import torch
 
+from seqmotion.devices import resolve_device
 from seqmotion.model import LengthEstimator, ModelConfig, SequentialMotionGenerator
-from seqmotion.model.text import FrozenTextFeatureCache, build_text_feature_cache
+from seqmotion.model.text_cache import FrozenTextFeatureCache, build_text_feature_cache
+from seqmotion.modelio.pretrained import MODEL_CONFIG_FILE, default_model_dir
 from seqmotion.official import official_switches
-from seqmotion.pipeline import SequentialMotionPipeline, cast_rollout_bf16, quantize_int8, resolve_device
-from seqmotion.pretrained import MODEL_CONFIG_FILE, default_model_dir
+from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
+from seqmotion.pipeline.quantize import cast_rollout_bf16, quantize_int8
 from seqmotion.representation import Normalizer
 
 TEXTS = (
@@ -171,7 +173,7 @@ def measure(preset: str, precision: str, device_name: str, batches: Sequence[int
     frames = segments * pipe.config.max_segment_frames
     pipe(texts, durations)  # encode the texts once: throughput runs read them from the cache
 
-    session = pipe.session(seed=0)
+    session = pipe.session(GenerationOptions(seed=0))
     session.say("a person stands still", LATENCY_SECONDS)  # warm the session path
     latencies = []
     for i in range(max(repeats, 3)):
@@ -184,15 +186,15 @@ def measure(preset: str, precision: str, device_name: str, batches: Sequence[int
         if device.type == "cuda":
             torch.cuda.reset_peak_memory_stats(device)
         model_time = best_time(lambda b=batch: model_rollout(pipe, b, segments), repeats, device)
-        pipe_time = best_time(lambda b=batch: pipe.generate(texts, durations, num_samples=b, temperature=1.0),
+        pipe_time = best_time(lambda b=batch: pipe(texts, durations, GenerationOptions(num_samples=b)),
                               repeats, device)
         rows.append({
             "batch": batch, "model_fps": batch * frames / model_time, "pipeline_fps": batch * frames / pipe_time,
             "ms_per_segment": 1000 * model_time / segments, "peak_mb": peak_memory_mb(device),
         })
     # Temperature 1, as the model rollout and the recorded figures (speed does not depend on it).
-    samples = pipe.generate(list(TEXTS), [LATENCY_SECONDS] * len(TEXTS), seed=0, num_samples=QUALITY_SAMPLES,
-                            temperature=1.0)
+    samples = pipe(list(TEXTS), [LATENCY_SECONDS] * len(TEXTS),
+                   GenerationOptions(seed=0, num_samples=QUALITY_SAMPLES)).motions
     return {
         "preset": preset, "precision": precision, "weights": weights, "device": str(device),
         "threads": torch.get_num_threads(), "latency_ms": 1000 * float(np.median(latencies)), "rows": rows,

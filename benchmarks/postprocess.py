@@ -17,7 +17,7 @@ import time
 import numpy as np
 import torch
 
-from seqmotion.pipeline import SequentialMotionPipeline
+from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 
 TEXTS = ("a person walks forward slowly", "the person turns around to the left", "he sits down on a chair",
          "then stands up and waves with the right hand")
@@ -51,7 +51,8 @@ def main() -> None:
             for variant in variants:
                 configure(variant)
                 started = time.perf_counter()
-                motions = pipe.generate(list(TEXTS), [SECONDS] * len(TEXTS), seed=0, num_samples=batch)
+                options = GenerationOptions(seed=0, num_samples=batch)
+                motions = pipe(list(TEXTS), [SECONDS] * len(TEXTS), options).motions
                 best[variant] = min(best[variant], time.perf_counter() - started)
         frames = batch * motions[0].num_frames
         for variant in variants:

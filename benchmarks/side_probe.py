@@ -18,8 +18,8 @@ import numpy as np
 import torch
 
 from seqmotion.data import load_sequential
+from seqmotion.data.labels import SegmentLabel
 from seqmotion.pipeline import SequentialMotionPipeline
-from seqmotion.synth.labels import SegmentLabel
 
 log = logging.getLogger("side_probe")
 MAX_SEQUENCES = 2500

@@ -58,7 +58,7 @@ def test_unknown_output_extension(tmp_path, capsys):
 
 
 def test_convert_chain_features_joints_bvh_read_back_independently(tmp_path, golden_joints):
-    """The issue's check: features -> joints (1e-4), joints -> BVH, read back by pybvh (1 mm)."""
+    """The conversion's promise: features -> joints (1e-4), joints -> BVH, read back by pybvh (1 mm)."""
     from test_bvh import pybvh_joints, read_bvh
 
     joints = tmp_path / "x.npy"

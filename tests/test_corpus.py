@@ -14,6 +14,7 @@ import pytest
 from seqmotion import skeleton as sk
 from seqmotion.cli import main
 from seqmotion.data import detect_layout, load_humanml3d, load_mean_std, load_sequential, load_sequential_sample
+from seqmotion.data.labels import FAMILY_BY_NAME, BodyState, Category, Reference, SegmentLabel, Side
 from seqmotion.errors import DataFormatError, InputError
 from seqmotion.representation import compute_mean_std, features_to_joints
 from seqmotion.synth.animation import animate_sequence, sample_style
@@ -29,7 +30,6 @@ from seqmotion.synth.corpus import (
     synthesize,
 )
 from seqmotion.synth.grammar import Description, describe, vocabulary_size
-from seqmotion.synth.labels import FAMILY_BY_NAME, BodyState, Category, Reference, SegmentLabel, Side
 from seqmotion.synth.plausibility import (
     PlausibilityTotals,
     bone_length_error,

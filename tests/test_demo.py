@@ -7,7 +7,7 @@ import pytest
 
 from seqmotion.cli import main
 from seqmotion.cli.demo import DEMO_SCRIPT
-from seqmotion.pretrained import default_model_dir, resolve_model_dir
+from seqmotion.modelio.pretrained import default_model_dir, resolve_model_dir
 
 
 def test_shipped_default_model_is_complete():
@@ -43,15 +43,15 @@ def test_demo_writes_the_continuous_motion(tmp_path, monkeypatch):
                    "following); strict, so a model that passes turns this into a failure to remove the mark")
 def test_demo_does_what_its_texts_say():
     """At the demo's seed the shipped model walks, sits, waves right then left while seated, stands and walks."""
+    from seqmotion.data.labels import BodyState, Side
     from seqmotion.evaluation.context import acting_side, classify_state
     from seqmotion.evaluation.label_following import measure_segment
-    from seqmotion.pipeline import SequentialMotionPipeline
-    from seqmotion.synth.labels import BodyState, Side
+    from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 
     pipe = SequentialMotionPipeline.from_pretrained("default", device="cpu")
     texts = [item.split("#")[0] for item in DEMO_SCRIPT]
     seconds = [float(item.split("#")[1]) for item in DEMO_SCRIPT]
-    motion = pipe(texts, seconds, seed=0)  # the demo's seed
+    motion = pipe(texts, seconds, GenerationOptions(seed=0)).motions[0]  # the demo's seed
     walk, sit, wave_right, wave_left, stand_and_walk = (motion.joints[s.start:s.end] for s in motion.spans)
     assert measure_segment(walk).forward_m >= 2.0
     assert classify_state(sit[-8:]) is BodyState.SITTING

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from seqmotion.data.labels import BodyState, Reference, Side
 from seqmotion.evaluation.context import ContextResult, acting_side, check_sequence, classify_state
 from seqmotion.evaluation.transitions import transition_fluency
 from seqmotion.representation import Normalizer, features_to_joints
 from seqmotion.synth.corpus import generate_sequence, sequence_seeds
-from seqmotion.synth.labels import BodyState, Reference, Side
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ from seqmotion.evaluation.word_features import (
     build_word_features,
     pair_tagged_text,
 )
-from seqmotion.model.text import POS_CATEGORIES, MiniLMEncoder
+from seqmotion.model.text_encoders import POS_CATEGORIES, MiniLMEncoder
 from seqmotion.representation import Normalizer
 
 OTHER = POS_CATEGORIES.index("OTHER")
@@ -51,7 +51,7 @@ def _head_keys(hidden: int, out: int) -> dict[str, tuple[int, ...]]:
 
 
 def official_layout(cfg: EvaluatorConfig) -> dict[str, dict[str, tuple[int, ...]]]:
-    """The checkpoint's key -> shape table, written from SPECS §2.4 (not from our modules)."""
+    """The checkpoint's key -> shape table, written from T2M's released evaluator (not from our modules)."""
     text = {
         "pos_emb.weight": (cfg.word_dim, cfg.pos_dim), "pos_emb.bias": (cfg.word_dim,),
         "input_emb.weight": (cfg.text_hidden, cfg.word_dim), "input_emb.bias": (cfg.text_hidden,),
@@ -477,12 +477,12 @@ def test_glove_word_features_split_t2m_rows(tmp_path):
 
 def test_the_shipped_evaluator_matches_the_default_corpus_and_tells_texts_apart(corpus):
     """Deliverable: `seqmotion evaluate --data CORPUS` works on a fresh corpus without training."""
+    from seqmotion.data.folders import training_normalizer
     from seqmotion.evaluation.evaluator import load_evaluator
     from seqmotion.evaluation.protocol import EvaluatorEmbedder, Protocol, ProtocolConfig, load_test_pairs
     from seqmotion.evaluation.word_features import build_word_features
-    from seqmotion.pretrained import default_evaluator_dir
+    from seqmotion.modelio.pretrained import default_evaluator_dir
     from seqmotion.synth.corpus import GENERATOR_VERSION
-    from seqmotion.training.datasets import training_normalizer
 
     words = build_word_features("minilm")
     evaluator, normalizer, metadata = load_evaluator(default_evaluator_dir(), words.identifier)

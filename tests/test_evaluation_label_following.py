@@ -7,6 +7,7 @@ import pytest
 
 from seqmotion import skeleton as sk
 from seqmotion.data import load_sequential
+from seqmotion.data.labels import FAMILIES, Category, Direction, Side
 from seqmotion.evaluation.label_following import (
     ATTRIBUTES,
     SIGNATURES,
@@ -20,7 +21,6 @@ from seqmotion.evaluation.label_following import (
 )
 from seqmotion.representation import features_to_joints
 from seqmotion.synth.corpus import generate_sequence, sequence_seeds
-from seqmotion.synth.labels import FAMILIES, Category, Direction, Side
 
 
 @pytest.fixture(scope="module")

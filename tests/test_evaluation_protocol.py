@@ -17,9 +17,12 @@ import pytest
 import torch
 
 from seqmotion.cli import main
+from seqmotion.data.folders import training_normalizer
 from seqmotion.errors import InputError
 from seqmotion.evaluation.evaluator import load_evaluator
+from seqmotion.evaluation.evaluator_trainer import contrastive_loss, mismatch_shift
 from seqmotion.evaluation.protocol import (
+    PAPER_OPTIONS,
     EvaluatorEmbedder,
     ModelPairSource,
     Protocol,
@@ -38,9 +41,8 @@ from seqmotion.experiments.paper_tables import (
     generator_train_config,
 )
 from seqmotion.model.config import ModelConfig
-from seqmotion.pipeline import DEFAULT_TEMPERATURE, SequentialMotionPipeline
-from seqmotion.training.datasets import training_normalizer
-from seqmotion.training.evaluator_trainer import contrastive_loss, mismatch_shift
+from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
+from seqmotion.pipeline.options import DEFAULT_TEMPERATURE
 
 TINY_PROTOCOL = ProtocolConfig(replications=2, batch_size=4, diversity_times=8, mm_texts=4, mm_repeats=3,
                                mm_times=2, jerk_window=8)
@@ -130,7 +132,9 @@ def test_protocol_real_row_and_model_row(corpus: Path, evaluator_dir: Path, tiny
     assert real["context"].mean > 0.8
     assert "multimodality" not in real
     pipe = SequentialMotionPipeline.from_pretrained(tiny_model, device="cpu")
-    model = protocol.evaluate(ModelPairSource(pipe).generate)
+    source = ModelPairSource(pipe)
+    assert source.options == PAPER_OPTIONS == GenerationOptions(decoding="segment")  # the paper's protocol
+    model = protocol.evaluate(source.generate)
     assert set(model) == {"top1", "top2", "top3", "fid", "mm_dist", "diversity", "transition", "peak_jerk",
                           "auj", "skating", "context", "multimodality"}
     assert model["fid"].mean > real["fid"].mean
@@ -172,7 +176,7 @@ def test_joint_baseline_generates_each_pair_as_one_motion(corpus: Path, tmp_path
 def test_evaluate_command_writes_table_and_json(corpus: Path, evaluator_dir: Path, tiny_model: Path,
                                                 tmp_path: Path, capsys) -> None:
     out, js = tmp_path / "table.md", tmp_path / "rows.json"
-    code = main(["evaluate", "--checkpoint", str(tiny_model), "--data", str(corpus), "--split", "train",
+    code = main(["evaluate", "--model", str(tiny_model), "--data", str(corpus), "--split", "train",
                  "--evaluator", str(evaluator_dir), "--baseline", f"Again={tiny_model}", "--replications", "2",
                  "--mm-repeats", "2", "--label-seeds", "2", "--out", str(out), "--json", str(js)])
     assert code == 0
@@ -194,15 +198,15 @@ def test_evaluate_command_writes_table_and_json(corpus: Path, evaluator_dir: Pat
 def test_evaluate_uses_the_shipped_evaluator_for_a_built_in_corpus(corpus: Path, evaluator_dir: Path,
                                                                   tiny_model: Path, tmp_path: Path, monkeypatch,
                                                                   caplog) -> None:
-    from seqmotion import pretrained
     from seqmotion.evaluation.evaluator import load_evaluator
+    from seqmotion.modelio import pretrained
 
     # The evaluator records which corpus it learned from.
     trained_on = load_evaluator(evaluator_dir)[2]["extra"]["data"]["corpus"]
     assert trained_on == {key: json.loads((corpus / "manifest.json").read_text())[key]
                           for key in ("generator_version", "preset", "seed")}
     monkeypatch.setattr(pretrained, "default_evaluator_dir", lambda: evaluator_dir)
-    args = ["evaluate", "--checkpoint", str(tiny_model), "--data", str(corpus), "--split", "train",
+    args = ["evaluate", "--model", str(tiny_model), "--data", str(corpus), "--split", "train",
             "--replications", "1", "--mm-repeats", "2", "--label-seeds", "0", "--json", str(tmp_path / "a.json")]
     with caplog.at_level(logging.INFO):
         assert main(args) == 0
@@ -234,7 +238,7 @@ def test_evaluate_uses_the_shipped_evaluator_for_a_built_in_corpus(corpus: Path,
 ])
 def test_evaluate_command_bad_input(corpus: Path, evaluator_dir: Path, tiny_model: Path, extra, message,
                                     capsys) -> None:
-    args = ["evaluate", "--checkpoint", str(tiny_model), "--data", str(corpus), "--evaluator", str(evaluator_dir),
+    args = ["evaluate", "--model", str(tiny_model), "--data", str(corpus), "--evaluator", str(evaluator_dir),
             "--replications", "1", "--split", "train", *extra]
     assert main(args) == 2
     assert message in capsys.readouterr().err
@@ -245,7 +249,7 @@ def test_evaluate_refuses_a_missing_split(tmp_path: Path, corpus: Path, evaluato
     data = tmp_path / "data"
     shutil.copytree(corpus, data, ignore=shutil.ignore_patterns("humanml3d"))
     (data / "test.txt").unlink()
-    assert main(["evaluate", "--checkpoint", str(tiny_model), "--data", str(data), "--evaluator",
+    assert main(["evaluate", "--model", str(tiny_model), "--data", str(data), "--evaluator",
                  str(evaluator_dir)]) == 2
     assert "test" in capsys.readouterr().err
 
@@ -262,7 +266,7 @@ def test_evaluate_reads_the_paper_layout_without_labels(tmp_path: Path, corpus: 
     for name in ("Mean.npy", "Std.npy"):
         shutil.copy(corpus / name, data / name)
     js = tmp_path / "rows.json"
-    assert main(["evaluate", "--checkpoint", str(tiny_model), "--data", str(data), "--evaluator", str(evaluator_dir),
+    assert main(["evaluate", "--model", str(tiny_model), "--data", str(data), "--evaluator", str(evaluator_dir),
                  "--split", "train", "--replications", "1", "--mm-repeats", "2", "--json", str(js)]) == 0
     rows = json.loads(js.read_text())
     assert "context" not in rows["Ours"] and "transition" in rows["Ours"] and "top3" in rows["Real motions"]
@@ -275,37 +279,35 @@ def test_evaluate_refuses_a_model_of_another_representation(tmp_path: Path, corp
     config = json.loads((run / "model_config.json").read_text())
     config["feature_dim"] = 251  # KIT-ML's representation
     (run / "model_config.json").write_text(json.dumps(config))
-    assert main(["evaluate", "--checkpoint", str(run), "--data", str(corpus), "--evaluator", str(evaluator_dir),
+    assert main(["evaluate", "--model", str(run), "--data", str(corpus), "--evaluator", str(evaluator_dir),
                  "--split", "train"]) == 2
     assert "251-d features" in capsys.readouterr().err
 
 
-def test_quality_script_reports_fluency_and_context(corpus: Path, tiny_model: Path, tmp_path: Path) -> None:
-    from seqmotion.evaluation.quality import main as quality_main
-
+def test_quality_command_reports_fluency_and_context(corpus: Path, tiny_model: Path, tmp_path: Path) -> None:
     js = tmp_path / "quality.json"
-    assert quality_main(["--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "4",
-                         "--json", str(js)]) == 0
+    assert main(["quality", "--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "4",
+                 "--json", str(js)]) == 0
     joint = json.loads(js.read_text())
     assert joint["sequences"] == 4 and joint["transitions"] >= 4
     fluency = joint["transition_fluency"]
     assert fluency["ratio"] == pytest.approx(fluency["generated"] / fluency["real"])
     assert joint["context"]["real"]["context_accuracy"] == 1.0  # the checker is exact on real sequences
-    assert quality_main(["--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "4",
-                         "--json", str(js), "--segment-decoding"]) == 0
+    assert main(["quality", "--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "4",
+                 "--json", str(js), "--decoding", "segment"]) == 0
     separate = json.loads(js.read_text())
     assert separate["transition_fluency"]["real"] == fluency["real"]
     assert separate["transition_fluency"]["generated"] != fluency["generated"]
     # Two samples of a script differ at the default temperature and coincide at 0 (the prior's mean).
     assert joint["temperature"] == DEFAULT_TEMPERATURE and joint["resolve_references"] is True  # defaults
     assert joint["sample_spread"]["sequences"] == 4 and joint["sample_spread"]["generated"] > 0
-    assert quality_main(["--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "2",
-                         "--json", str(js), "--temperature", "0", "--no-resolve-references"]) == 0
+    assert main(["quality", "--model", str(tiny_model), "--data", str(corpus), "--max-sequences", "2",
+                 "--json", str(js), "--temperature", "0", "--no-resolve-references"]) == 0
     mean = json.loads(js.read_text())
     assert mean["temperature"] == 0.0 and mean["resolve_references"] is False
     assert mean["sample_spread"]["generated"] < 1e-4
-    assert quality_main(["--model", str(tiny_model), "--data", str(tmp_path / "missing")]) == 2
-    assert quality_main(["--model", str(tiny_model), "--data", str(corpus), "--temperature", "3"]) == 2
+    assert main(["quality", "--model", str(tiny_model), "--data", str(tmp_path / "missing")]) == 2
+    assert main(["quality", "--model", str(tiny_model), "--data", str(corpus), "--temperature", "3"]) == 2
 
 
 def test_generator_budget_gives_every_variant_the_same_steps() -> None:
@@ -355,26 +357,24 @@ def test_paper_tables_end_to_end_and_resume(corpus: Path, tmp_path: Path) -> Non
 
 def test_evaluate_and_quality_say_when_a_refined_decoder_decodes(corpus: Path, evaluator_dir: Path, tiny_model: Path,
                                                                  tmp_path: Path) -> None:
-    from seqmotion.evaluation.quality import main as quality_main
-
     run = tmp_path / "refined"
     shutil.copytree(tiny_model, run)
     assert main(["train", "decoder", "--data", str(corpus), "--preset", "tiny", "--out", str(run)]) == 0
     js = tmp_path / "rows.json"
     base = ["evaluate", "--data", str(corpus), "--split", "train", "--evaluator", str(evaluator_dir),
             "--replications", "1", "--mm-repeats", "2", "--label-seeds", "0", "--json", str(js)]
-    assert main([*base, "--checkpoint", str(run), "--baseline", f"Before={tiny_model}"]) == 0
+    assert main([*base, "--model", str(run), "--baseline", f"Before={tiny_model}"]) == 0
     rows = json.loads(js.read_text())
     assert set(rows) == {"Real motions", "Ours (refined decoder)", "Before"}
     assert rows["Ours (refined decoder)"]["fid"] != rows["Before"]["fid"]
     # --no-refined-decoder evaluates the generator stage's decoder: the row of the folder before refinement.
-    assert main([*base, "--checkpoint", str(run), "--no-refined-decoder"]) == 0
+    assert main([*base, "--model", str(run), "--no-refined-decoder"]) == 0
     assert json.loads(js.read_text())["Ours"] == rows["Before"]
 
     report = tmp_path / "quality.json"
     for flags, refined in (([], True), (["--no-refined-decoder"], False)):
-        assert quality_main(["--model", str(run), "--data", str(corpus), "--max-sequences", "2",
-                             "--spread-sequences", "0", "--json", str(report), *flags]) == 0
+        assert main(["quality", "--model", str(run), "--data", str(corpus), "--max-sequences", "2",
+                     "--spread-sequences", "0", "--json", str(report), *flags]) == 0
         assert json.loads(report.read_text())["refined_decoder"] is refined
 
 
@@ -387,10 +387,35 @@ def test_official_protocol_pieces(corpus: Path, tiny_model: Path) -> None:
     assert all(len(p.tagged.split()) <= 40 for p in official)
     pipe = SequentialMotionPipeline.from_pretrained(tiny_model, device="cpu")
     pairs = ours[:3]
-    source = ModelPairSource(pipe, slerp=True, linear_slerp=True, batch_of_one=True)
+    source = ModelPairSource(pipe, PAPER_OPTIONS.replace(slerp=True, linear_slerp=True), batch_of_one=True)
     weights = np.array([1, 2, 3, 4]) / 5
     batched = source.generate(pairs, seed=0)
     for features, boundary in batched:
         before, after = features[boundary - 1].astype(np.float64), features[boundary + 4].astype(np.float64)
         np.testing.assert_allclose(features[boundary:boundary + 4], (1 - weights)[:, None] * before
                                    + weights[:, None] * after, atol=1e-5)
+    # The options' seed is ignored: every replication passes its own.
+    reseeded = ModelPairSource(pipe, PAPER_OPTIONS.replace(seed=99, slerp=True, linear_slerp=True),
+                               batch_of_one=True).generate(pairs, seed=0)
+    for (features, boundary), (again, again_boundary) in zip(batched, reseeded, strict=True):
+        np.testing.assert_array_equal(features, again)
+        assert boundary == again_boundary
+
+
+def test_whole_sequences_are_generated_with_the_given_options(corpus: Path, tiny_model: Path) -> None:
+    """``pipeline_generator`` and ``evaluate_quality`` take one GenerationOptions; the caller's seed wins."""
+    from seqmotion.data import load_sequential
+    from seqmotion.evaluation.label_following import pipeline_generator
+    from seqmotion.evaluation.quality import evaluate_quality
+
+    pipe = SequentialMotionPipeline.from_pretrained(tiny_model, device="cpu")
+    sample = load_sequential(corpus, "test")[0]
+    texts = [segment.caption.text for segment in sample.segments]
+    seconds = [segment.length / pipe.fps for segment in sample.segments]
+    options = GenerationOptions(seed=99, decoding="segment", temperature=0.5)
+    joints, starts = pipeline_generator(pipe, options)(sample, 3)
+    expected = pipe(texts, seconds, options.replace(seed=3)).motions[0]
+    np.testing.assert_array_equal(joints, expected.joints)
+    assert starts == [span.start for span in expected.spans]
+    with pytest.raises(InputError, match="one sample per sequence"):
+        evaluate_quality(pipe, [sample], training_normalizer(corpus), GenerationOptions(num_samples=2))

@@ -104,6 +104,8 @@ CLI_CASES: list[tuple[str, list[str]]] = [
     ("generate-unknown-option", ["generate", "a person walks", "-o", "{out}/g", "--temprature", "1"]),
     ("generate-missing-model", ["generate", "a person walks", "-o", "{out}/g", "--model", "{bad}/no-model"]),
     ("generate-model-is-a-file", ["generate", "a person walks", "-o", "{out}/g", "--model", "{bad}/file"]),
+    ("generate-zero-samples", ["generate", "a person walks", "-o", "{out}/g", "--num-samples", "0"]),
+    ("generate-old-segment-decoding", ["generate", "a person walks", "-o", "{out}/g", "--segment-decoding"]),
     # train
     ("train-out-is-a-file", ["train", "autoencoder", "--data", "{bad}", "-o", "{bad}/file"]),
     ("train-out-in-proc", ["train", "autoencoder", "--data", "{bad}", "-o", "/proc/seqmotion-test"]),
@@ -134,9 +136,14 @@ CLI_CASES: list[tuple[str, list[str]]] = [
     ("evaluate-missing-data", ["evaluate", "--data", "{bad}/nothing"]),
     ("evaluate-json-below-a-file", ["evaluate", "--data", "{bad}", "--json", "{bad}/file/rows.json"]),
     ("evaluate-out-in-proc", ["evaluate", "--data", "{bad}", "--out", "/proc/seqmotion-test.md"]),
-    ("evaluate-missing-checkpoint", ["evaluate", "--data", "{bad}", "--checkpoint", "{bad}/no-model"]),
+    ("evaluate-missing-model", ["evaluate", "--data", "{bad}", "--model", "{bad}/no-model"]),
+    ("evaluate-old-checkpoint-flag", ["evaluate", "--data", "{bad}", "--checkpoint", "{bad}/no-model"]),
+    ("evaluate-bad-decoding", ["evaluate", "--data", "{bad}", "--decoding", "diagonal"]),
     ("evaluate-negative-label-seeds", ["evaluate", "--data", "{bad}", "--label-seeds", "-1"]),
     ("evaluate-bad-temperature", ["evaluate", "--data", "{bad}", "--temperature", "-1"]),
+    ("quality-bad-temperature", ["quality", "--data", "{bad}", "--temperature", "-1"]),
+    ("quality-json-below-a-file", ["quality", "--data", "{bad}", "--json", "{bad}/file/quality.json"]),
+    ("quality-old-segment-decoding", ["quality", "--data", "{bad}", "--segment-decoding"]),
     ("experiments-work-below-a-file", ["experiments", "paper-tables", "--data", "{bad}", "--work",
                                        "{bad}/file/work"]),
     ("demo-out-in-proc", ["demo", "--out", "/proc/seqmotion-test"]),
@@ -172,8 +179,8 @@ def _api_cases(place: dict[str, Path]) -> list[tuple[str, Callable[[], object]]]
     from seqmotion.export.bvh import save_bvh
     from seqmotion.export.web_json import save_web_json
     from seqmotion.model import ModelConfig
+    from seqmotion.modelio.pretrained import default_model_dir
     from seqmotion.pipeline import SequentialMotionPipeline
-    from seqmotion.pretrained import default_model_dir
     from seqmotion.render import render_motion
     from seqmotion.synth.corpus import synthesize
     from seqmotion.training.autoencoder_trainer import train_autoencoder
@@ -226,7 +233,7 @@ def _glove_folder_with_a_huge_string(root: Path) -> object:
     """GloVe files whose 30-byte vocabulary pickle declares a 2^40-byte string."""
     import struct
 
-    from seqmotion.model.text import GloveTokenEncoder
+    from seqmotion.model.text_encoders import GloveTokenEncoder
 
     folder = root / "glove"
     folder.mkdir(exist_ok=True)

@@ -55,16 +55,16 @@ def test_precomputed_keys_values_equal_recomputing_every_step(fusion: SemanticFu
         assert torch.allclose(recomputed, _reference_attention(fusion, query, words, lengths), atol=1e-6)
 
 
-@pytest.mark.parametrize("num_tokens", [1, 2, 3, 5])
-def test_transition_gives_k_start_codes(num_tokens: int) -> None:
+@pytest.mark.parametrize("num_trans_tokens", [1, 2, 3, 5])
+def test_transition_gives_k_start_codes(num_trans_tokens: int) -> None:
     torch.manual_seed(0)
-    reasoner = TransitionReasoner(code_dim=16, num_tokens=num_tokens, num_layers=2, num_heads=2, ff_dim=32,
-                                  dropout=0.1, max_codes=49).eval()
+    reasoner = TransitionReasoner(code_dim=16, num_trans_tokens=num_trans_tokens, num_layers=2, num_heads=2,
+                                  ff_dim=32, dropout=0.1, max_codes=49).eval()
     prev, lengths = torch.randn(3, 7, 16), torch.tensor([7, 4, 1])
     starts = reasoner(prev, lengths)
-    assert starts.shape == (3, num_tokens, 16)
+    assert starts.shape == (3, num_trans_tokens, 16)
     # The K tokens are distinct learned parameters, so the start codes differ from each other.
-    if num_tokens > 1:
+    if num_trans_tokens > 1:
         assert not torch.allclose(starts[:, 0], starts[:, 1])
 
 

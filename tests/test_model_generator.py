@@ -373,3 +373,14 @@ def test_posterior_mirror_is_off_outside_training_and_needs_the_normaliser() -> 
     out = _forward(mirroring, a, b, teacher_forcing=False, use_prior=True)
     reference = _forward(plain, a, b, teacher_forcing=False, use_prior=True)
     torch.testing.assert_close(out.first.codes, reference.first.codes)
+
+
+def test_next_gate_code_reads_the_transition_codes_first_then_the_given_code() -> None:
+    from seqmotion.model.generator import next_gate_code
+
+    start = torch.arange(2 * 3 * 4, dtype=torch.float32).reshape(2, 3, 4)  # K = 3 start codes
+    otherwise = torch.full((2, 4), -1.0)
+    assert torch.equal(next_gate_code(start, 0, otherwise), start[:, 1])
+    assert torch.equal(next_gate_code(start, 1, otherwise), start[:, 2])
+    assert next_gate_code(start, 2, otherwise) is otherwise
+    assert next_gate_code(start[:, :1], 0, otherwise) is otherwise

@@ -11,7 +11,8 @@ import torch
 from model_fakes import FakeSentenceEncoder, FakeTokenEncoder
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
 from seqmotion.model import ClipTextEncoder, FrozenTextFeatureCache, GloveTokenEncoder, MiniLMEncoder
-from seqmotion.model.text import POS_CATEGORIES, LocalTextEncoder, parse_tagged_tokens
+from seqmotion.model.text import LocalTextEncoder
+from seqmotion.model.text_encoders import POS_CATEGORIES, parse_tagged_tokens
 
 
 def test_bundled_minilm_encodes_sentences_and_tokens() -> None:

@@ -4,10 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
 import torch
 
 from seqmotion.model import ModelConfig
-from seqmotion.model.losses import combine_losses, gaussian_kl, masked_smooth_l1, transition_loss
+from seqmotion.model.losses import (
+    combine_losses,
+    gaussian_kl,
+    generator_losses,
+    loss_weights,
+    masked_smooth_l1,
+    transition_loss,
+)
 from seqmotion.model.vae import TemporalVAE, reparameterize
 
 
@@ -79,8 +87,34 @@ def test_transition_loss_is_zero_only_for_matching_frames() -> None:
 def test_loss_weights_of_equation_6() -> None:
     cfg = ModelConfig.preset("tiny")
     one = torch.tensor(1.0)
-    losses = combine_losses(one, 2 * one, 3 * one, 4 * one, cfg)
+    terms = {"code": one, "motion": 2 * one, "kl": 3 * one, "transition": 4 * one}
+    assert loss_weights(cfg) == {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1}
+    losses = combine_losses(terms, loss_weights(cfg))
     assert torch.isclose(losses.total, torch.tensor(1 + 2 + 0.01 * 3 + 0.1 * 4))
-    no_trans = combine_losses(one, 2 * one, 3 * one, 4 * one, dataclasses.replace(cfg, lambda_trans=0.0))
+    no_trans = combine_losses(terms, loss_weights(dataclasses.replace(cfg, lambda_trans=0.0)))
     assert torch.isclose(no_trans.total, torch.tensor(3.03))
     assert losses.as_floats()["loss_transition"] == 4.0
+
+
+def test_combine_losses_refuses_a_missing_or_unknown_term() -> None:
+    one = torch.tensor(1.0)
+    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1}
+    with pytest.raises(ValueError, match=r"Eq\. 6 has the terms"):
+        combine_losses({"code": one, "motion": one, "kl": one}, weights)
+    with pytest.raises(ValueError, match=r"Eq\. 6 has the terms"):
+        combine_losses({"code": one, "motion": one, "kl": one, "transition": one, "extra": one}, weights)
+
+
+def test_generator_losses_assemble_equation_6_from_masked_terms() -> None:
+    codes, target = torch.zeros(2, 3, 4), torch.ones(2, 3, 4)
+    code_valid = torch.tensor([[True, True, False], [True, False, False]])
+    motion, target_motion = torch.zeros(2, 12, 5), torch.full((2, 12, 5), 0.5)
+    frame_valid = torch.ones(2, 12, dtype=torch.bool)
+    same = (torch.zeros(2, 3, 6), torch.zeros(2, 3, 6))
+    weights = {"code": 1.0, "motion": 2.0, "kl": 0.5, "transition": 0.1}
+    losses = generator_losses(codes, target, code_valid, motion, target_motion, frame_valid, same, same,
+                              torch.tensor(0.3), weights)
+    # SmoothL1 of 1 is 0.5 (masked entries ignored), of 0.5 is 0.125; the KL of equal Gaussians is 0.
+    assert torch.isclose(losses.code, torch.tensor(0.5)) and torch.isclose(losses.motion, torch.tensor(0.125))
+    assert float(losses.kl) == 0.0
+    assert torch.isclose(losses.total, torch.tensor(0.5 + 2 * 0.125 + 0.1 * 0.3))

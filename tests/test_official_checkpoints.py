@@ -21,9 +21,9 @@ from conftest import GOLDEN_DIR, REFERENCE_DIR
 from seqmotion.errors import CheckpointError, InputError
 from seqmotion.model import SequentialMotionGenerator
 from seqmotion.model.config import ModelConfig
+from seqmotion.modelio.checkpoint import load_weights
+from seqmotion.modelio.pretrained import GENERATOR_FILE
 from seqmotion.official import convert_checkpoint, read_opt_file
-from seqmotion.pretrained import GENERATOR_FILE
-from seqmotion.training.checkpoint import load_weights
 
 FIXTURES = Path(os.environ.get("SEQMOTION_ST2M_FIXTURES", REFERENCE_DIR / "st2m"))
 TOLERANCE = 1e-4  # the fixtures' README: float32 re-orderings land near 1e-6
@@ -218,12 +218,13 @@ class _HashedText:
 
 def test_the_command_writes_a_model_folder_that_loads_and_generates(tmp_path: Path) -> None:
     from seqmotion.cli import main
-    from seqmotion.pipeline import SequentialMotionPipeline
+    from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 
     out = tmp_path / "converted"
     assert main(["convert-checkpoint", "--from", "st2m", str(_official_run(tmp_path, "st2m")), "-o", str(out)]) == 0
     pipe = SequentialMotionPipeline.from_pretrained(out, device="cpu", text_features=_HashedText())  # type: ignore[arg-type]
-    motion = pipe(["a person walks forward", "then sits down"], durations=[2.0, 2.0], seed=0)
+    motion = pipe(["a person walks forward", "then sits down"], durations=[2.0, 2.0],
+                  options=GenerationOptions(seed=0)).motions[0]
     assert motion.joints.shape == (80, 22, 3) and np.isfinite(motion.joints).all()
     motion.save_bvh(tmp_path / "converted.bvh")
     assert (tmp_path / "converted.bvh").stat().st_size > 0
@@ -236,7 +237,7 @@ def test_the_command_writes_a_model_folder_that_loads_and_generates(tmp_path: Pa
 def test_official_protocol_refuses_our_generation_choices(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     from seqmotion.cli import main
 
-    assert main(["evaluate", "--protocol", "official", "--joint-decoding", "--data", str(tmp_path)]) == 2
+    assert main(["evaluate", "--protocol", "official", "--decoding", "joint", "--data", str(tmp_path)]) == 2
     assert "--protocol official decodes every segment on its own" in capsys.readouterr().err
 
 

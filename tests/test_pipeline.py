@@ -19,24 +19,25 @@ from model_fakes import fake_cache
 from seqmotion.cli import main
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
 from seqmotion.model import LengthEstimator, ModelConfig, SequentialMotionGenerator
+from seqmotion.modelio.checkpoint import load_weights, save_weights
+from seqmotion.modelio.pretrained import GENERATOR_FILE, LENGTH_FILE, MODEL_CONFIG_FILE, save_normalizer
 from seqmotion.pipeline import (
-    DEFAULT_TEMPERATURE,
+    GenerationOptions,
+    GenerationOutput,
     GenerationSession,
     MotionSequence,
     ScriptItem,
     SequentialMotionPipeline,
-    fill_gap,
-    fill_gaps,
     load_script,
-    parse_item,
     parse_script,
 )
 from seqmotion.pipeline import pipeline as pipeline_module
-from seqmotion.pipeline.script import MAX_SEGMENTS, plan_segments, seconds_to_snippets, split_snippets
-from seqmotion.pretrained import GENERATOR_FILE, LENGTH_FILE, MODEL_CONFIG_FILE, save_normalizer
+from seqmotion.pipeline.options import DEFAULT_TEMPERATURE, MAX_NUM_SAMPLES, MAX_SEED
+from seqmotion.pipeline.script import MAX_SEGMENTS, parse_item, plan_segments, seconds_to_snippets, split_snippets
+from seqmotion.pipeline.slerp import fill_gap, fill_gaps
+from seqmotion.pipeline.stream import GenerationStream
 from seqmotion.representation import Normalizer, features_to_joints, layout
 from seqmotion.rotations import cont6d_to_quat, qinv, qrot, quat_to_cont6d
-from seqmotion.training.checkpoint import load_weights, save_weights
 
 TEXTS = ("a person walks forward", "he sits down on a chair", "then waves with the left hand")
 
@@ -173,20 +174,169 @@ def test_bad_pipeline_input(pipe, recorder, texts, durations, message) -> None:
     assert recorder.calls == []
 
 
-def test_bad_samples_and_seeds(pipe) -> None:
-    for num_samples in (0, -1, 10_000, 1.5, True):
-        with pytest.raises(InputError, match="num_samples"):
-            pipe(["walk"], [2], num_samples=num_samples)
-    for seed in (-1, 2**64, "0", 1.0):
-        with pytest.raises(InputError, match="seed"):
-            pipe(["walk"], [2], seed=seed)
+# Generation options ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("seed", -1, rf"seed must be in \[0, {MAX_SEED}\], got -1"),
+    ("seed", 2**64, rf"seed must be in \[0, {MAX_SEED}\], got {2**64}"),
+    ("seed", "0", "seed must be an integer or None, got '0'"),
+    ("seed", 1.0, "seed must be an integer or None, got 1.0"),
+    ("seed", True, "seed must be an integer or None, got True"),
+    ("num_samples", 0, rf"num_samples must be an integer in \[1, {MAX_NUM_SAMPLES}\], got 0"),
+    ("num_samples", -1, rf"num_samples must be an integer in \[1, {MAX_NUM_SAMPLES}\], got -1"),
+    ("num_samples", MAX_NUM_SAMPLES + 1, rf"in \[1, {MAX_NUM_SAMPLES}\], got {MAX_NUM_SAMPLES + 1}"),
+    ("num_samples", 10_000, "num_samples must be an integer"),
+    ("num_samples", 1.5, "num_samples must be an integer .*, got 1.5"),
+    ("num_samples", True, "num_samples must be an integer .*, got True"),
+    ("num_samples", "2", "num_samples must be an integer .*, got '2'"),
+    ("temperature", -0.1, r"temperature must be in \[0, "),
+    ("temperature", 2.5, r"temperature must be in \[0, "),
+    ("temperature", float("nan"), r"temperature must be in \[0, "),
+    ("temperature", "hot", "temperature must be a number, got 'hot'"),
+    ("temperature", True, "temperature must be a number, got True"),
+    ("decoding", "both", "decoding must be one of joint, segment, got 'both'"),
+    ("decoding", "Joint", "decoding must be one of joint, segment, got 'Joint'"),
+    ("decoding", None, "decoding must be one of joint, segment, got None"),
+    ("slerp", 1, "slerp must be True or False, got 1"),
+    ("slerp", "yes", "slerp must be True or False, got 'yes'"),
+    ("linear_slerp", 0, "linear_slerp must be True or False, got 0"),
+    ("resolve_references", None, "resolve_references must be True or False, got None"),
+])
+def test_bad_generation_options_say_which_field_and_why(field, value, message) -> None:
+    with pytest.raises(InputError, match=message):
+        GenerationOptions(**{field: value})
+    with pytest.raises(InputError, match=message):  # replace checks its changes the same way
+        GenerationOptions().replace(**{field: value})
+
+
+def test_generation_options_defaults_and_normalised_values() -> None:
+    options = GenerationOptions()
+    assert (options.seed, options.num_samples, options.temperature, options.decoding) == (0, 1, DEFAULT_TEMPERATURE,
+                                                                                           "joint")
+    assert (options.slerp, options.linear_slerp, options.resolve_references) == (False, False, True)
+    # numpy scalars are accepted and stored as Python numbers; the extremes are in range.
+    exact = GenerationOptions(seed=np.int64(7), num_samples=np.int32(MAX_NUM_SAMPLES), temperature=np.float32(0.5))
+    assert type(exact.seed) is int and type(exact.num_samples) is int and type(exact.temperature) is float
+    assert (exact.seed, exact.num_samples, exact.temperature) == (7, MAX_NUM_SAMPLES, 0.5)
+    assert GenerationOptions(seed=MAX_SEED, temperature=0).seed == MAX_SEED
+    assert GenerationOptions(seed=None).seed is None  # drawn when generation starts
+
+
+def test_generation_options_are_frozen() -> None:
+    options = GenerationOptions(seed=3)
+    for field, value in (("seed", 4), ("num_samples", 2), ("decoding", "segment"), ("slerp", True)):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(options, field, value)
+    assert options == GenerationOptions(seed=3) and hash(options) == hash(GenerationOptions(seed=3))
+
+
+def test_linear_slerp_needs_slerp() -> None:
+    with pytest.raises(InputError, match=r"linear_slerp .* needs slerp=True"):
+        GenerationOptions(linear_slerp=True)
+    with pytest.raises(InputError, match="needs slerp=True"):
+        GenerationOptions(slerp=True, linear_slerp=True).replace(slerp=False)
+    assert GenerationOptions(slerp=True, linear_slerp=True).linear_slerp
+
+
+def test_generation_options_replace_with_seed_and_decodes_jointly() -> None:
+    options = GenerationOptions(seed=1, temperature=0.5)
+    changed = options.replace(seed=2, num_samples=3)
+    assert (changed.seed, changed.num_samples, changed.temperature) == (2, 3, 0.5)
+    assert (options.seed, options.num_samples) == (1, 1)  # a copy: the original is unchanged
+    for unknown in ("sead", "joint_decoding", "durations"):
+        with pytest.raises(TypeError):
+            options.replace(**{unknown: 1})
+    assert options.with_seed() is options  # a concrete seed is kept
+    drawn = GenerationOptions(seed=None, temperature=0.5).with_seed()
+    assert isinstance(drawn.seed, int) and 0 <= drawn.seed <= MAX_SEED and drawn.temperature == 0.5
+    assert GenerationOptions().decodes_jointly
+    assert not GenerationOptions(decoding="segment").decodes_jointly
+    assert not GenerationOptions(slerp=True).decodes_jointly  # slerp implies segment decoding
+
+
+# Generation output -------------------------------------------------------------------------
+
+
+def test_generation_output_holds_every_sample(pipe) -> None:
+    options = GenerationOptions(seed=6, num_samples=3)
+    output = pipe(list(TEXTS[:2]), [1, 2], options)
+    assert isinstance(output, GenerationOutput) and len(output) == 3 and output.seed == 6
+    assert all(isinstance(m, MotionSequence) for m in output)
+    assert list(output) == list(output.motions) and isinstance(output.motions, tuple)
+    assert output[0] is output.motions[0] and output[-1] is output.motions[2]
+    assert [m.sample for m in output] == [0, 1, 2] and {m.seed for m in output} == {6}
+    with pytest.raises(IndexError):
+        output[3]
+    assert "3 motion(s)" in repr(output) and "seed=6" in repr(output)
+    # The same options again: the same motions.
+    again = pipe(list(TEXTS[:2]), [1, 2], options)
+    assert again.seed == output.seed and len(again) == len(output)
+    for m, n in zip(output, again, strict=True):
+        np.testing.assert_array_equal(m.features, n.features)
+        assert m.spans == n.spans
+    with pytest.raises(InputError, match="at least one motion"):
+        GenerationOutput(motions=(), seed=0)
+
+
+def test_generation_output_records_a_drawn_seed(pipe) -> None:
+    options = GenerationOptions(seed=None, num_samples=2)
+    output = pipe(list(TEXTS[:2]), [1, 1], options)
+    assert isinstance(output.seed, int) and 0 <= output.seed <= MAX_SEED
+    assert all(m.seed == output.seed for m in output)
+    again = pipe(list(TEXTS[:2]), [1, 1], options.replace(seed=output.seed))
+    for m, n in zip(output, again, strict=True):
+        np.testing.assert_array_equal(m.features, n.features)
+
+
+def test_a_motion_sequence_is_never_returned_bare(pipe) -> None:
+    for options in (None, GenerationOptions(seed=2), GenerationOptions(seed=2, num_samples=2)):
+        output = pipe(["walk"], [1], options)
+        assert isinstance(output, GenerationOutput) and not isinstance(output, MotionSequence)
+        assert len(output) == (1 if options is None else options.num_samples)
+    assert not hasattr(pipe, "generate")  # pipe(...).motions replaces pipe.generate(...)
+    # The old keyword arguments are gone: options carry every choice.
+    with pytest.raises(TypeError):
+        pipe(["walk"], [1], seed=0)
+    with pytest.raises(TypeError):
+        pipe(["walk"], [1], num_samples=2)
+    # An old positional seed is a clear error at the boundary, not an AttributeError inside.
+    with pytest.raises(InputError, match="options must be a GenerationOptions"):
+        pipe(["walk"], [1], 3)
+    with pytest.raises(InputError, match="options must be a GenerationOptions"):
+        pipe.session(3)
+    with pytest.raises(InputError, match="options must be a GenerationOptions"):
+        pipe.stream({"seed": 1})
+
+
+def test_stream_and_session_take_the_options(pipe) -> None:
+    options = GenerationOptions(seed=None, temperature=0.5)
+    stream = pipe.stream(options, batch=2)
+    assert isinstance(stream, GenerationStream) and stream.batch == 2
+    assert isinstance(stream.seed, int) and stream.options == options.replace(seed=stream.seed)
+    assert pipe.stream(GenerationOptions(seed=4, num_samples=3)).batch == 3  # batch defaults to num_samples
+    with pytest.raises(InputError, match="concrete seed"):
+        GenerationStream(pipe, GenerationOptions(seed=None), 1)
+    with pytest.raises(InputError, match="batch"):
+        pipe.stream(GenerationOptions(), batch=0)
+    session = pipe.session(options)
+    assert isinstance(session.seed, int) and session.options.seed == session.seed
+    assert session.options.temperature == 0.5
+    drawn = session.seed
+    session.say(TEXTS[0], 1)
+    session.reset()  # a drawn seed is kept across reset
+    assert session.seed == drawn and session.say(TEXTS[0], 1).seed == drawn
+    with pytest.raises(InputError, match="one motion"):
+        pipe.session(GenerationOptions(num_samples=2))
 
 
 # One-shot generation -----------------------------------------------------------------------
 
 
 def test_frames_and_spans_follow_the_durations(pipe) -> None:
-    motion = pipe(list(TEXTS), [4, 3, 1.1], seed=0)
+    output = pipe(list(TEXTS), [4, 3, 1.1], GenerationOptions(seed=0))
+    assert isinstance(output, GenerationOutput) and len(output) == 1 and output.seed == 0
+    motion = output.motions[0]
     assert isinstance(motion, MotionSequence)
     assert motion.features.shape == (80 + 60 + 24, 263) and motion.features.dtype == np.float32
     assert motion.joints.shape == (164, 22, 3) and motion.joints.dtype == np.float32
@@ -205,7 +355,7 @@ def test_frames_and_spans_follow_the_durations(pipe) -> None:
 
 
 def test_segments_are_autoregressive_over_the_texts(pipe, recorder) -> None:
-    pipe(list(TEXTS[:2]), [2, 3], seed=0)
+    pipe(list(TEXTS[:2]), [2, 3], GenerationOptions(seed=0))
     first, second = recorder.calls
     assert first["prev_texts"] is None and first["prev_codes"] is None  # "start" and the mean pose
     assert second["prev_texts"] == [TEXTS[0]]
@@ -214,7 +364,7 @@ def test_segments_are_autoregressive_over_the_texts(pipe, recorder) -> None:
 
 
 def test_long_duration_continues_the_same_text_over_several_segments(pipe, recorder) -> None:
-    motion = pipe(["a person jogs in a circle", "stops"], [25, 2], seed=0)  # 125 snippets -> 42 + 42 + 41
+    motion = pipe(["a person jogs in a circle", "stops"], [25, 2], GenerationOptions(seed=0)).motions[0]  # 42+42+41
     assert [(s.start, s.end) for s in motion.spans] == [(0, 500), (500, 540)]
     assert [(s.text, s.start, s.end) for s in motion.chunks] == [
         ("a person jogs in a circle", 0, 168), ("a person jogs in a circle", 168, 336),
@@ -228,20 +378,21 @@ def test_long_duration_continues_the_same_text_over_several_segments(pipe, recor
 
 
 def test_seeds_are_deterministic_and_distinct(pipe) -> None:
-    a = pipe(list(TEXTS), [2, 2, None], seed=7)
-    b = pipe(list(TEXTS), [2, 2, None], seed=7)
-    c = pipe(list(TEXTS), [2, 2, None], seed=8)
+    a = pipe(list(TEXTS), [2, 2, None], GenerationOptions(seed=7)).motions[0]
+    b = pipe(list(TEXTS), [2, 2, None], GenerationOptions(seed=7)).motions[0]
+    c = pipe(list(TEXTS), [2, 2, None], GenerationOptions(seed=8)).motions[0]
     np.testing.assert_array_equal(a.features, b.features)
     assert a.spans == b.spans
     assert a.features.shape != c.features.shape or np.abs(a.features - c.features).mean() > 1e-3
     # A None seed draws one and records it, so the result can be reproduced.
-    fresh = pipe(list(TEXTS[:2]), [2, 2], seed=None)
-    again = pipe(list(TEXTS[:2]), [2, 2], seed=fresh.seed)
-    np.testing.assert_array_equal(fresh.features, again.features)
+    fresh = pipe(list(TEXTS[:2]), [2, 2], GenerationOptions(seed=None))
+    assert fresh.motions[0].seed == fresh.seed
+    again = pipe(list(TEXTS[:2]), [2, 2], GenerationOptions(seed=fresh.seed)).motions[0]
+    np.testing.assert_array_equal(fresh.motions[0].features, again.features)
 
 
 def test_estimated_durations_use_the_length_estimator_and_its_minimum(pipe) -> None:
-    motion = pipe(["wave", "jump"], None, seed=3)
+    motion = pipe(["wave", "jump"], None, GenerationOptions(seed=3)).motions[0]
     lengths = [s.length for s in motion.spans]
     assert all(length % 4 == 0 and 20 <= length <= 196 for length in lengths)
     assert motion.num_frames == sum(lengths)
@@ -252,18 +403,20 @@ def test_without_a_length_estimator_texts_default_to_four_seconds(tmp_path) -> N
     config = ModelConfig.load(folder / MODEL_CONFIG_FILE)
     pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu", text_features=fake_cache(config))
     assert pipe.length_estimator is None
-    assert [s.length for s in pipe(["wave", "jump"], [None, 2]).spans] == [80, 40]
+    assert [s.length for s in pipe(["wave", "jump"], [None, 2]).motions[0].spans] == [80, 40]
 
 
 def test_samples_are_one_batch_and_differ(pipe, recorder) -> None:
-    motions = pipe(list(TEXTS[:2]), [2, None], seed=0, num_samples=3)
-    assert isinstance(motions, list) and [m.sample for m in motions] == [0, 1, 2]
+    output = pipe(list(TEXTS[:2]), [2, None], GenerationOptions(seed=0, num_samples=3))
+    assert isinstance(output, GenerationOutput) and len(output) == 3
+    motions = output.motions
+    assert [m.sample for m in motions] == [0, 1, 2]
     assert [c["texts"] for c in recorder.calls] == [[TEXTS[0]] * 3, [TEXTS[1]] * 3]  # one call per segment
     assert all(m.spans[0] == motions[0].spans[0] for m in motions)
     first = [m.features[:40] for m in motions]
     assert np.abs(first[0] - first[1]).mean() > 1e-3 and np.abs(first[1] - first[2]).mean() > 1e-3
     # The same seed and sample count reproduce every sample.
-    again = pipe.generate(list(TEXTS[:2]), [2, None], seed=0, num_samples=3)
+    again = pipe(list(TEXTS[:2]), [2, None], GenerationOptions(seed=0, num_samples=3)).motions
     for m, n in zip(motions, again, strict=True):
         np.testing.assert_array_equal(m.features, n.features)
 
@@ -271,44 +424,45 @@ def test_samples_are_one_batch_and_differ(pipe, recorder) -> None:
 def test_temperature_scales_the_sampling_noise(pipe) -> None:
     texts, seconds = list(TEXTS[:2]), [2, 2]
     # Temperature 0 is the prior's mean: the seed and the sample no longer matter.
-    mean = pipe.generate(texts, seconds, seed=1, num_samples=2, temperature=0.0)
+    mean = pipe(texts, seconds, GenerationOptions(seed=1, num_samples=2, temperature=0.0)).motions
     np.testing.assert_array_equal(mean[0].features, mean[1].features)
-    alone = pipe(texts, seconds, seed=9, temperature=0).features  # batch 1 rounds differently from batch 2
+    # batch 1 rounds differently from batch 2
+    alone = pipe(texts, seconds, GenerationOptions(seed=9, temperature=0)).motions[0].features
     np.testing.assert_allclose(alone, mean[0].features, atol=1e-5)
     # In between, the same ε is scaled: the motion lies between the mean's and the full sample's.
-    full, half = (pipe(texts, seconds, seed=1, temperature=t) for t in (1.0, 0.5))
+    full, half = (pipe(texts, seconds, GenerationOptions(seed=1, temperature=t)).motions[0] for t in (1.0, 0.5))
     assert half.temperature == 0.5 and full.temperature == 1.0 and "temperature=0.5" in repr(half)
     assert 0 < np.abs(half.features - mean[0].features).mean() < np.abs(full.features - mean[0].features).mean()
-    default = pipe(texts, seconds, seed=1, temperature=DEFAULT_TEMPERATURE)
-    np.testing.assert_array_equal(pipe(texts, seconds, seed=1).features, default.features)
-    session = pipe.session(seed=1, temperature=0.5)
+    default = pipe(texts, seconds, GenerationOptions(seed=1, temperature=DEFAULT_TEMPERATURE)).motions[0]
+    np.testing.assert_array_equal(pipe(texts, seconds, GenerationOptions(seed=1)).motions[0].features,
+                                  default.features)
+    session = pipe.session(GenerationOptions(seed=1, temperature=0.5))
     said = [session.say(text, sec).features for text, sec in zip(texts, seconds, strict=True)]
     np.testing.assert_array_equal(np.concatenate([*said, session.pending().features]), half.features)
     assert session.motion.temperature == 0.5
-    assert pipe(texts, seconds, seed=1, temperature=np.float32(0.5)).temperature == 0.5
+    single = pipe(texts, seconds, GenerationOptions(seed=1, temperature=np.float32(0.5))).motions[0]
+    assert single.temperature == 0.5
     for bad in (-0.1, 2.5, float("nan"), "hot", True):
         with pytest.raises(InputError, match="temperature"):
-            pipe(texts, seconds, temperature=bad)
-        with pytest.raises(InputError, match="temperature"):
-            pipe.session(temperature=bad)
+            GenerationOptions(temperature=bad)
 
 
 def test_a_side_reference_is_generated_from_the_previous_text_with_sides_swapped(pipe, recorder) -> None:
     texts = ["a person waves with the left hand", "now with the other hand", "and the other hand again", "sit down"]
-    motion = pipe(texts, [2, 2, 2, 2], seed=0)
+    motion = pipe(texts, [2, 2, 2, 2], GenerationOptions(seed=0)).motions[0]
     resolved = ["a person waves with the left hand", "a person waves with the right hand",
                 "a person waves with the left hand", "sit down"]
     assert [c["texts"] for c in recorder.calls] == [[t] for t in resolved]
     assert [c["prev_texts"] for c in recorder.calls] == [None, *[[t] for t in resolved[:-1]]]
     assert motion.texts == tuple(texts)  # the result keeps what was asked for
     # The same in a session, which says what the model read; and off when asked.
-    session = pipe.session(seed=0)
+    session = pipe.session(GenerationOptions(seed=0))
     for text in texts:
         session.say(text, 2)
     assert session.model_texts == tuple(resolved) and session.texts == tuple(texts)
     np.testing.assert_array_equal(session.motion.features, motion.features)
     recorder.calls.clear()
-    pipe(texts, [2, 2, 2, 2], seed=0, resolve_references=False)
+    pipe(texts, [2, 2, 2, 2], GenerationOptions(seed=0, resolve_references=False))
     assert [c["texts"] for c in recorder.calls] == [[t] for t in texts]
 
 
@@ -318,8 +472,9 @@ def test_a_side_reference_is_generated_from_the_previous_text_with_sides_swapped
 @pytest.mark.parametrize("slerp", [False, True])
 def test_session_reproduces_the_one_shot_call(pipe, slerp) -> None:
     durations = [4, 12, None]
-    whole = pipe(list(TEXTS), durations, seed=5, slerp=slerp)
-    session = pipe.session(seed=5, slerp=slerp)
+    options = GenerationOptions(seed=5, slerp=slerp)
+    whole = pipe(list(TEXTS), durations, options).motions[0]
+    session = pipe.session(options)
     pieces = [session.say(text, seconds) for text, seconds in zip(TEXTS, durations, strict=True)]
     # Joint decoding holds the last snippet (4 frames) back until the next text; slerp decodes
     # every segment on its own and returns each text's frames whole.
@@ -348,14 +503,14 @@ def test_joint_decoding_decodes_all_codes_as_one_sequence(pipe, monkeypatch) -> 
         return segment
 
     monkeypatch.setattr(pipe.model, "generate_segment", recording)
-    joint = pipe(list(TEXTS), [3, 4, 2], seed=4)
+    joint = pipe(list(TEXTS), [3, 4, 2], GenerationOptions(seed=4)).motions[0]
     with torch.inference_mode():
         whole = pipe.model.autoencoder.decode(torch.cat(codes, dim=1))
     expected = pipe.normalizer.denormalize(whole[0].numpy())
     np.testing.assert_allclose(joint.features, expected, atol=1e-5)
     # Segment by segment (the official decoding) differs only in the 4 frames either side of a boundary.
     codes.clear()
-    separate = pipe(list(TEXTS), [3, 4, 2], seed=4, joint_decoding=False)
+    separate = pipe(list(TEXTS), [3, 4, 2], GenerationOptions(seed=4, decoding="segment")).motions[0]
     differs = np.abs(separate.features - joint.features).max(axis=1) > 1e-6
     near_boundary = np.zeros(len(differs), dtype=bool)
     for span in joint.spans[1:]:
@@ -364,7 +519,7 @@ def test_joint_decoding_decodes_all_codes_as_one_sequence(pipe, monkeypatch) -> 
 
 
 def test_each_said_segment_starts_where_the_previous_ended(pipe) -> None:
-    session = pipe.session(seed=1)
+    session = pipe.session(GenerationOptions(seed=1))
     first = session.say(TEXTS[0], 3)
     second = session.say(TEXTS[1], 2)
     # The root moves from the last old frame by that frame's ground velocity, turned by the heading
@@ -382,7 +537,7 @@ def test_each_said_segment_starts_where_the_previous_ended(pipe) -> None:
 
 
 def test_session_reset_bad_input_and_empty_motion(pipe) -> None:
-    session = pipe.session(seed=2)
+    session = pipe.session(GenerationOptions(seed=2))
     assert isinstance(session, GenerationSession)
     with pytest.raises(InputError, match="no motion yet"):
         _ = session.motion
@@ -392,7 +547,7 @@ def test_session_reset_bad_input_and_empty_motion(pipe) -> None:
     with pytest.raises(InputError, match="at most 60"):
         session.say(TEXTS[1], 100)
     second = session.say(TEXTS[1], 2)  # the failed calls changed nothing
-    reference = pipe(list(TEXTS[:2]), [2, 2], seed=2)
+    reference = pipe(list(TEXTS[:2]), [2, 2], GenerationOptions(seed=2)).motions[0]
     said = [first.features, second.features, session.pending().features]
     np.testing.assert_array_equal(np.concatenate(said), reference.features)
     session.reset()
@@ -404,7 +559,7 @@ def test_session_reset_bad_input_and_empty_motion(pipe) -> None:
 
 
 def test_motion_sequence_views_and_repr(pipe) -> None:
-    motion = pipe(list(TEXTS), [2, 3, 1], seed=0)
+    motion = pipe(list(TEXTS), [2, 3, 1], GenerationOptions(seed=0)).motions[0]
     middle = motion.segment(1)
     assert middle.num_frames == 60 and middle.start_frame == 40 and middle.spans[0].text == TEXTS[1]
     np.testing.assert_array_equal(middle.joints, motion.joints[40:100])  # cut, not re-rooted
@@ -419,7 +574,7 @@ def test_motion_sequence_views_and_repr(pipe) -> None:
 
 
 def test_saving_writes_every_format(pipe, tmp_path) -> None:
-    motion = pipe(list(TEXTS[:2]), [1, 1], seed=0)
+    motion = pipe(list(TEXTS[:2]), [1, 1], GenerationOptions(seed=0)).motions[0]
     features_path, joints_path = motion.save_npy(tmp_path / "demo.npy")
     assert joints_path == tmp_path / "demo_joints.npy"
     np.testing.assert_array_equal(np.load(features_path), motion.features)
@@ -465,8 +620,9 @@ def test_fill_gaps_changes_only_the_gap_frames() -> None:
 
 
 def test_pipeline_slerp_fills_only_boundary_frames(pipe) -> None:
-    plain = pipe(list(TEXTS), [3, 2, 2], seed=4, joint_decoding=False)  # slerp decodes segment by segment
-    smooth = pipe(list(TEXTS), [3, 2, 2], seed=4, slerp=True)
+    # slerp decodes segment by segment
+    plain = pipe(list(TEXTS), [3, 2, 2], GenerationOptions(seed=4, decoding="segment")).motions[0]
+    smooth = pipe(list(TEXTS), [3, 2, 2], GenerationOptions(seed=4, slerp=True)).motions[0]
     assert smooth.spans == plain.spans
     np.testing.assert_array_equal(smooth.features[:60], plain.features[:60])  # the first segment is untouched
     weights = np.array([1, 2, 3, 4]) / 5
@@ -479,7 +635,7 @@ def test_pipeline_slerp_fills_only_boundary_frames(pipe) -> None:
 
 
 def test_official_linear_slerp_blends_every_dim(pipe) -> None:
-    stream = pipe.stream(batch=1, seed=4, slerp=True, linear_slerp=True)
+    stream = pipe.stream(GenerationOptions(seed=4, slerp=True, linear_slerp=True), batch=1)
     stream.add_segment(["walk forward"], torch.tensor([10]))
     stream.add_segment(["sit down"], torch.tensor([8]))
     first, second = stream.segments[0]
@@ -526,8 +682,8 @@ def test_int8_quantisation_runs_and_stays_close(model_dir, pipe) -> None:
     quantized = SequentialMotionPipeline.from_pretrained(model_dir, device="cpu", quantize="int8",
                                                          text_features=fake_cache(config))
     assert type(quantized.model.vae.prior.cells[0]).__module__.startswith("torch.ao.nn.quantized")
-    reference = pipe(list(TEXTS), [4, 3, 2], seed=0)
-    result = quantized(list(TEXTS), [4, 3, 2], seed=0)
+    reference = pipe(list(TEXTS), [4, 3, 2], GenerationOptions(seed=0)).motions[0]
+    result = quantized(list(TEXTS), [4, 3, 2], GenerationOptions(seed=0)).motions[0]
     assert result.spans == reference.spans
     error = np.abs(result.features - reference.features).mean() / np.abs(reference.features).mean()
     assert 0 < error < 0.05
@@ -539,12 +695,12 @@ def test_bf16_rollout_keeps_the_decoder_in_float32(model_dir, pipe) -> None:
                                                     text_features=fake_cache(config))
     assert fast.model.vae.prior.cells[0].weight_ih.dtype == torch.bfloat16
     assert fast.model.autoencoder.decoder.out.weight.dtype == torch.float32
-    reference = pipe(list(TEXTS), [4, 3, 2], seed=0)
-    result = fast(list(TEXTS), [4, 3, 2], seed=0)
+    reference = pipe(list(TEXTS), [4, 3, 2], GenerationOptions(seed=0)).motions[0]
+    result = fast(list(TEXTS), [4, 3, 2], GenerationOptions(seed=0)).motions[0]
     assert result.features.dtype == np.float32 and result.spans == reference.spans
     error = np.abs(result.features - reference.features).mean() / np.abs(reference.features).mean()
     assert 0 < error < 0.05
-    session = fast.session(seed=0)  # joint decoding of bf16 codes, streamed
+    session = fast.session(GenerationOptions(seed=0))  # joint decoding of bf16 codes, streamed
     said = [session.say(text, seconds).features for text, seconds in zip(TEXTS, [4, 3, 2], strict=True)]
     np.testing.assert_array_equal(np.concatenate([*said, session.pending().features]), result.features)
 
@@ -559,9 +715,9 @@ def test_a_model_reading_the_previous_words_streams_at_every_precision(tmp_path,
     save_weights(folder / GENERATOR_FILE, weights)
     pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu", quantize=quantize,
                                                     text_features=fake_cache(config))
-    result = pipe(list(TEXTS), [4, 3, 2], seed=0)
+    result = pipe(list(TEXTS), [4, 3, 2], GenerationOptions(seed=0)).motions[0]
     assert result.features.shape == (180, 263) and np.isfinite(result.features).all()
-    session = pipe.session(seed=0)
+    session = pipe.session(GenerationOptions(seed=0))
     said = [session.say(text, seconds).features for text, seconds in zip(TEXTS, [4, 3, 2], strict=True)]
     np.testing.assert_array_equal(np.concatenate([*said, session.pending().features]), result.features)
 
@@ -569,9 +725,9 @@ def test_a_model_reading_the_previous_words_streams_at_every_precision(tmp_path,
 def test_real_minilm_text_encoder(model_dir) -> None:
     pipe = SequentialMotionPipeline.from_pretrained(model_dir, device="cpu")
     assert pipe.model.text_features.token_encoder.identifier.startswith("minilm")
-    motion = pipe(["a person walks forward", "the person sits down"], [2, None], seed=0)
+    motion = pipe(["a person walks forward", "the person sits down"], [2, None], GenerationOptions(seed=0)).motions[0]
     assert motion.spans[0].length == 40 and motion.num_frames == 40 + motion.spans[1].length
-    again = pipe(["a person walks forward", "the person sits down"], [2, None], seed=0)
+    again = pipe(["a person walks forward", "the person sits down"], [2, None], GenerationOptions(seed=0)).motions[0]
     np.testing.assert_array_equal(motion.features, again.features)
 
 
@@ -595,10 +751,10 @@ def test_cli_generates_from_arguments(model_dir, tmp_path, fake_encoders, capsys
     assert "Frames: 72" in (out / "motion.bvh").read_text()
     assert (out / "motion.mp4").stat().st_size > 1000
     assert "72 frames" in capsys.readouterr().out
-    # --segment-decoding is the official per-segment decoding: only the frames at the boundary differ.
+    # --decoding segment is the official per-segment decoding: only the frames at the boundary differ.
     separate = tmp_path / "separate"
     assert main(["generate", "a person walks forward#2", "he sits down on a chair#1.5", "-o", str(separate),
-                 "--model", str(model_dir), "--seed", "3", "--segment-decoding", "--no-video"]) == 0
+                 "--model", str(model_dir), "--seed", "3", "--decoding", "segment", "--no-video"]) == 0
     differs = np.abs(np.load(separate / "motion.npy") - features).max(axis=1) > 1e-6
     assert differs[36:44].any() and not differs[:36].any() and not differs[44:].any()
 
@@ -655,6 +811,56 @@ def test_cli_bad_input_is_one_line_and_writes_nothing(model_dir, tmp_path, fake_
         assert code == 2, case
         assert len(lines) == 1 and lines[0].startswith("seqmotion generate: error: "), (case, captured.err)
         assert not out.exists(), case
+
+
+def test_cli_bad_num_samples_is_the_options_message(model_dir, tmp_path, fake_encoders, capsys) -> None:
+    out = tmp_path / "out"
+    assert main(["generate", "walk#2", "--num-samples", "0", "--model", str(model_dir), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"seqmotion generate: error: num_samples must be an integer in [1, {MAX_NUM_SAMPLES}], got 0"
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command, required, default", [
+    ("generate", ["walk#2", "-o", "out"], "joint"),
+    ("evaluate", ["--data", "corpus"], "segment"),  # the paper's protocol decodes segment by segment
+    ("quality", ["--data", "corpus"], "joint"),  # what users of the pipeline get
+])
+def test_cli_one_spelling_of_the_generation_options(command, required, default) -> None:
+    from seqmotion.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args([command, *required])
+    assert args.decoding == default and args.model == "default" and args.seed == 0
+    assert not args.slerp and not args.no_resolve_references
+    for decoding in ("joint", "segment"):
+        args = parser.parse_args([command, *required, "--decoding", decoding, "--model", "m", "--seed", "4",
+                                  "--temperature", "0.5", "--slerp", "--no-resolve-references"])
+        assert (args.decoding, args.model, args.seed, args.temperature) == (decoding, "m", 4, 0.5)
+        assert args.slerp and args.no_resolve_references
+
+
+@pytest.mark.parametrize("command, required, old", [
+    ("generate", ["walk#2", "-o", "out"], ["--segment-decoding"]),
+    ("generate", ["walk#2", "-o", "out"], ["--joint-decoding"]),
+    ("generate", ["walk#2", "-o", "out"], ["--checkpoint", "m"]),
+    ("generate", ["walk#2", "-o", "out"], ["--decoding", "both"]),
+    ("evaluate", ["--data", "corpus"], ["--joint-decoding"]),
+    ("evaluate", ["--data", "corpus"], ["--segment-decoding"]),
+    ("evaluate", ["--data", "corpus"], ["--checkpoint", "m"]),
+    ("evaluate", ["--data", "corpus"], ["--decoding", "both"]),
+    ("quality", ["--data", "corpus"], ["--segment-decoding"]),
+    ("quality", ["--data", "corpus"], ["--joint-decoding"]),
+    ("quality", ["--data", "corpus"], ["--checkpoint", "m"]),
+    ("quality", ["--data", "corpus"], ["--decoding", "both"]),
+])
+def test_cli_rejects_the_old_generation_flags(command, required, old, capsys) -> None:
+    with pytest.raises(SystemExit) as exited:
+        main([command, *required, *old])
+    assert exited.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    # Unknown options are the top-level parser's error ("seqmotion: error: unrecognized arguments").
+    assert len(lines) == 1 and lines[0].startswith("seqmotion") and "error: " in lines[0] and old[0] in lines[0]
 
 
 def test_cli_output_folder_that_is_a_file(model_dir, tmp_path, fake_encoders, capsys) -> None:

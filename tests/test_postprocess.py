@@ -96,11 +96,11 @@ def test_input_is_not_modified_and_bad_input_is_refused():
 
 @pytest.fixture(scope="module")
 def shipped_motion():
-    from seqmotion.pipeline import SequentialMotionPipeline
+    from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 
     pipe = SequentialMotionPipeline.from_pretrained("default", device="cpu")
     texts = ["a person walks forward", "the person sits down on a chair", "he waves with his right hand"]
-    return pipe(texts, [4, 3, 3], seed=0)
+    return pipe(texts, [4, 3, 3], GenerationOptions(seed=0)).motions[0]
 
 
 def test_shipped_output_has_one_skeleton_and_the_bvh_agrees(shipped_motion):

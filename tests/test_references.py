@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from seqmotion.pipeline import is_side_reference, references, resolve_side_reference, resolve_texts
-from seqmotion.pipeline.references import swap_limb_sides
+from seqmotion.data.labels import Reference, Side
+from seqmotion.pipeline import references
+from seqmotion.pipeline.references import is_side_reference, resolve_side_reference, resolve_texts, swap_limb_sides
 from seqmotion.synth import grammar
-from seqmotion.synth.labels import Reference, Side
 from seqmotion.synth.script import sample_num_segments, sample_sequence
 
 PREVIOUS = "a woman touches her head with the left hand."

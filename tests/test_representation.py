@@ -1,4 +1,4 @@
-"""Golden and round-trip tests of the HumanML3D representation (SPECS §1.3–1.5)."""
+"""Golden and round-trip tests of the HumanML3D representation (the 263-d features, recovery, quirks)."""
 
 from __future__ import annotations
 

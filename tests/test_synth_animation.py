@@ -8,10 +8,7 @@ import numpy as np
 import pytest
 
 from seqmotion import skeleton
-from seqmotion.errors import InputError
-from seqmotion.synth.animation import PERFORMERS, SequenceMotion, Style, animate_sequence, ik, poses, rig, sample_style
-from seqmotion.synth.animation.style import smooth_noise
-from seqmotion.synth.labels import (
+from seqmotion.data.labels import (
     FAMILIES,
     FAMILY_BY_NAME,
     BodyState,
@@ -22,6 +19,9 @@ from seqmotion.synth.labels import (
     Side,
     Speed,
 )
+from seqmotion.errors import InputError
+from seqmotion.synth.animation import PERFORMERS, SequenceMotion, Style, animate_sequence, ik, poses, rig, sample_style
+from seqmotion.synth.animation.style import smooth_noise
 
 STYLE = Style()
 FEET = [*skeleton.LEFT_FOOT_JOINTS, *skeleton.RIGHT_FOOT_JOINTS]

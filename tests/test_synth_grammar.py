@@ -8,9 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from seqmotion.synth import grammar
-from seqmotion.synth import lexicon as lx
-from seqmotion.synth.labels import (
+from seqmotion.data.labels import (
     FAMILIES,
     FAMILY_BY_NAME,
     BodyState,
@@ -22,6 +20,9 @@ from seqmotion.synth.labels import (
     Side,
     Speed,
 )
+from seqmotion.synth import grammar
+from seqmotion.synth import lexicon as lx
+from seqmotion.synth.grammar import notation
 
 # ---------------------------------------------------------------------------------------------
 # Random labels: every family, in every state it allows, sometimes reached through a prelude.
@@ -150,13 +151,13 @@ def test_every_kind_has_templates_and_a_test_only_share(kind: str) -> None:
 def test_template_typos_fail_loudly() -> None:
     # Templates are parsed at import; these are the errors a typo would raise there.
     with pytest.raises(ValueError, match="unknown verb"):
-        grammar._parse("<fly> away")
+        notation.parse("<fly> away")
     with pytest.raises(ValueError, match="verb form"):  # must be written <wave:ing>
-        grammar._parse("waving")
+        notation.parse("waving")
     with pytest.raises(ValueError, match="not in the lexicon"):
-        grammar._parse("<wave> {limb} enthusiastically-ish")
+        notation.parse("<wave> {limb} enthusiastically-ish")
     with pytest.raises(ValueError, match="slot 'count' takes"):
-        grammar._parse("<do> {count}")
+        notation.parse("<do> {count}")
 
 
 def test_template_ids_are_unique_across_kinds_and_unknown_kinds_raise() -> None:

@@ -9,8 +9,8 @@ import itertools
 import numpy as np
 import pytest
 
+from seqmotion.data.labels import FAMILIES, BodyState, Direction, Reference, SegmentLabel, Side, Speed
 from seqmotion.errors import InputError
-from seqmotion.synth.labels import FAMILIES, BodyState, Direction, Reference, SegmentLabel, Side, Speed
 from seqmotion.synth.script import (
     MAX_SEGMENTS,
     MIN_SEGMENTS,

@@ -26,6 +26,7 @@ from seqmotion.data import (
     write_sequential_sample,
     write_split,
 )
+from seqmotion.data.folders import crop_pair, detect_data_format, load_split, training_normalizer
 from seqmotion.errors import InputError
 from seqmotion.model import (
     FrozenTextFeatureCache,
@@ -34,10 +35,7 @@ from seqmotion.model import (
     SequentialMotionGenerator,
     decoder_refinement_loss,
 )
-from seqmotion.pretrained import load_normalizer
-from seqmotion.representation import compute_mean_std
-from seqmotion.training.autoencoder_trainer import train_autoencoder
-from seqmotion.training.checkpoint import (
+from seqmotion.modelio.checkpoint import (
     file_sha256,
     load_json,
     load_metadata,
@@ -45,10 +43,15 @@ from seqmotion.training.checkpoint import (
     save_json,
     save_weights,
 )
+from seqmotion.modelio.pretrained import load_normalizer
+from seqmotion.representation import compute_mean_std
+from seqmotion.training.autoencoder_trainer import train_autoencoder
 from seqmotion.training.config import (
     AutoencoderTrainConfig,
+    CurriculumConfig,
     GeneratorTrainConfig,
     StageTrainConfig,
+    curriculum_config,
     curriculum_stages,
     train_preset,
 )
@@ -60,15 +63,10 @@ from seqmotion.training.datasets import (
     TextLengthDataset,
     collate_pairs,
     collate_single_as_pairs,
-    crop_pair,
-    detect_data_format,
-    load_split,
-    training_normalizer,
 )
 from seqmotion.training.decoder_trainer import boundary_window_share, sequence_windows, train_decoder
 from seqmotion.training.generator_trainer import (
     CurriculumState,
-    LengthCurriculum,
     text_feature_requests,
     train_generator,
 )
@@ -306,7 +304,7 @@ def test_curriculum_stages_follow_the_model_config() -> None:
     assert curriculum_stages(dataclasses.replace(paper, curriculum_start_snippets=4), step=20) == (4, 24, 44, 49)
 
 
-def run_rule(curriculum: LengthCurriculum, losses: list[float]) -> list[tuple[int, int]]:
+def run_rule(curriculum: CurriculumConfig, losses: list[float]) -> list[tuple[int, int]]:
     """(stage index, sub-epochs done in it) after each validation loss."""
     state, trace = CurriculumState(), []
     for loss in losses:
@@ -318,7 +316,7 @@ def run_rule(curriculum: LengthCurriculum, losses: list[float]) -> list[tuple[in
 
 
 def test_early_stop_rule_patience_rise_and_sub_epoch_cap() -> None:
-    curriculum = LengthCurriculum(stages=(10, 11, 12), max_sub_epochs=5, patience=3, rise_tolerance=0.1)
+    curriculum = CurriculumConfig(stages=(10, 11, 12), max_sub_epochs=5, patience=3, rise_tolerance=0.1)
     # Patience: three sub-epochs after the minimum 0.90 without beating it end the stage.
     assert run_rule(curriculum, [1.0, 0.90, 0.95, 0.92, 0.91]) == [(0, 1), (0, 2), (0, 3), (0, 4), (1, 0)]
     # Rise: 0.62 is 0.12 above the minimum 0.50, at once.
@@ -335,19 +333,19 @@ def test_early_stop_rule_patience_rise_and_sub_epoch_cap() -> None:
 
 
 def test_curriculum_caps_come_from_the_training_preset() -> None:
-    curriculum = LengthCurriculum.from_configs(ModelConfig.preset("paper"), train_preset("generator", "paper"))
+    curriculum = curriculum_config(ModelConfig.preset("paper"), train_preset("generator", "paper"))
     assert (curriculum.max_sub_epochs, curriculum.patience, curriculum.rise_tolerance) == (50, 3, 0.1)
     assert curriculum.stages[0] == 10 and curriculum.stages[-1] == 49 and len(curriculum.stages) == 40
-    capped = LengthCurriculum.from_configs(TINY, tiny_generator_config(max_sub_epochs=2, curriculum_step=20))
+    capped = curriculum_config(TINY, tiny_generator_config(max_sub_epochs=2, curriculum_step=20))
     assert capped.max_sub_epochs == 2 and capped.stages == (10, 30, 49)
     longer = dataclasses.replace(train_preset("generator", "small"), final_stage_sub_epochs=10)
-    small = LengthCurriculum.from_configs(ModelConfig.preset("small"), longer)
+    small = curriculum_config(ModelConfig.preset("small"), longer)
     assert [small.sub_epoch_cap(i) for i in range(len(small.stages))] == [4] * 10 + [10]
 
 
 def test_the_last_stage_can_run_longer_but_still_stops_early() -> None:
-    curriculum = LengthCurriculum(stages=(10, 11), max_sub_epochs=2, patience=3, rise_tolerance=0.1,
-                                  final_max_sub_epochs=4)
+    curriculum = CurriculumConfig(stages=(10, 11), max_sub_epochs=2, patience=3, rise_tolerance=0.1,
+                                  final_stage_sub_epochs=4)
     assert run_rule(curriculum, [1.0, 0.9, 0.8, 0.7, 0.6, 0.5]) == [(0, 1), (1, 0), (1, 1), (1, 2), (1, 3), (1, 0)]
     state = CurriculumState()
     for loss in [1.0, 0.9, 0.8, 0.7, 0.6, 0.5]:
@@ -575,7 +573,7 @@ def test_text_features_are_encoded_once_per_unique_text(small_data: Path, traine
 
 
 def test_text_requests_depend_on_the_mode() -> None:
-    from seqmotion.training.datasets import SegmentText
+    from seqmotion.data.folders import SegmentText
 
     pairs = [(SegmentText("walk", "walk/VERB"), SegmentText("sit", "sit/VERB"))]
     assert text_feature_requests(TINY, pairs) == (["start", "walk"], ["sit", "walk"])
@@ -592,7 +590,7 @@ from pathlib import Path
 sys.path.insert(0, {tests!r})
 from model_fakes import fake_cache
 from seqmotion.model import ModelConfig
-from seqmotion.training.checkpoint import save_weights
+from seqmotion.modelio.checkpoint import save_weights
 from seqmotion.training.config import train_preset
 from seqmotion.training.distributed import setup_runtime, teardown_runtime
 from seqmotion.training.decoder_trainer import train_decoder

@@ -98,8 +98,8 @@ def _calibration_rows():
 
 def test_shipped_vocabulary_separates_known_from_unknown_texts():
     """The calibration list: precision and recall of the 'unknown' warning (docs/generation.md)."""
-    from seqmotion import pretrained
-    from seqmotion.model.text import MiniLMEncoder
+    from seqmotion.model.text_encoders import MiniLMEncoder
+    from seqmotion.modelio import pretrained
 
     vocabulary = ActionVocabulary.load(pretrained.resolve_model_dir("default"))
     assert vocabulary is not None and len(vocabulary.actions) >= 50
@@ -117,8 +117,8 @@ def test_shipped_vocabulary_separates_known_from_unknown_texts():
 
 def test_corpus_test_captions_are_rarely_flagged():
     """Paraphrases of known actions, including the test-only templates, should not get warnings."""
-    from seqmotion import pretrained
-    from seqmotion.model.text import MiniLMEncoder
+    from seqmotion.model.text_encoders import MiniLMEncoder
+    from seqmotion.modelio import pretrained
     from seqmotion.synth.corpus import generate_sequence, sequence_seeds
 
     vocabulary = ActionVocabulary.load(pretrained.resolve_model_dir("default"))
@@ -132,17 +132,19 @@ def test_corpus_test_captions_are_rarely_flagged():
 
 
 def test_pipeline_puts_warnings_on_the_result(caplog):
-    from seqmotion.pipeline import SequentialMotionPipeline
+    from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 
     pipe = SequentialMotionPipeline.from_pretrained("default", device="cpu")
     with caplog.at_level("WARNING"):
-        motion = pipe(["a man does a cartwheel", "he waves with his right hand"], [3, 52], seed=0)
+        output = pipe(["a man does a cartwheel", "he waves with his right hand"], [3, 52], GenerationOptions(seed=0))
+    motion = output.motions[0]
+    assert output.warnings == motion.warnings  # the script's warnings, on the output and on every sample
     assert len(motion.warnings) == 2
     assert any("cartwheel" in w and "nearest supported action" in w for w in motion.warnings)
     assert any("durations are in seconds" in w for w in motion.warnings)
     assert sum("cartwheel" in r.message for r in caplog.records) == 1
-    assert pipe(["he waves with his right hand"], [3], seed=0).warnings == ()
-    session = pipe.session(seed=0)
+    assert pipe(["he waves with his right hand"], [3], GenerationOptions(seed=0)).warnings == ()
+    session = pipe.session(GenerationOptions(seed=0))
     assert session.say("blorp fizzle wub", 2).warnings and session.motion.warnings
 
 

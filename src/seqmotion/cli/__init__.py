@@ -23,6 +23,7 @@ log = logging.getLogger("seqmotion")
 
 # Sub-command modules, in the order ``--help`` lists them.
 _COMMAND_MODULES = ("convert", "convert_checkpoint", "render", "data", "train", "generate", "actions", "evaluate",
+                    "quality",
                     "experiments", "demo")
 
 

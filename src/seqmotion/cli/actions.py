@@ -24,8 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from seqmotion import pretrained
     from seqmotion.errors import CheckpointError, InputError
+    from seqmotion.modelio import pretrained
     from seqmotion.pipeline.vocabulary import ActionVocabulary
 
     if args.examples < 0:

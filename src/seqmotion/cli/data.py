@@ -104,7 +104,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _write_vocabulary(args: argparse.Namespace) -> int:
     from seqmotion.data import load_sequential
     from seqmotion.errors import InputError
-    from seqmotion.model.text import MiniLMEncoder
+    from seqmotion.model.text_encoders import MiniLMEncoder
     from seqmotion.pipeline.vocabulary import build_vocabulary
 
     if not args.model.is_dir():
@@ -183,11 +183,11 @@ def _realism(args: argparse.Namespace) -> int:
     if args.model is not None:
         import torch
 
-        from seqmotion import pretrained
         from seqmotion.model import ModelConfig
         from seqmotion.model.autoencoder import MotionAutoencoder
+        from seqmotion.modelio import pretrained
+        from seqmotion.modelio.checkpoint import load_weights
         from seqmotion.pipeline import SequentialMotionPipeline
-        from seqmotion.training.checkpoint import load_weights
 
         folder = pretrained.resolve_model_dir(args.model)
         if (folder / pretrained.GENERATOR_FILE).is_file():

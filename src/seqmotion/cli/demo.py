@@ -13,7 +13,7 @@ from pathlib import Path
 
 from seqmotion.cli import generate
 from seqmotion.cli.options import declare_outputs
-from seqmotion.pretrained import DEFAULT_NAME
+from seqmotion.modelio.pretrained import DEFAULT_NAME
 
 # The paper's motivating situation: the third and fourth texts only make sense after the
 # ones before them (a seated wave; "the other hand").

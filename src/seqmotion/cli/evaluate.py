@@ -1,6 +1,6 @@
 """``seqmotion evaluate``: the paper's metrics for a model (and baselines) on a dataset's test pairs.
 
-    seqmotion evaluate --checkpoint default --data CORPUS [--baseline T2M=RUN ...] [--replications 20]
+    seqmotion evaluate --model default --data CORPUS [--baseline T2M=RUN ...] [--replications 20]
 
 Prints a Markdown table with the rows "Real motions", the model and every ``--baseline`` (see
 :mod:`seqmotion.evaluation.protocol` for the protocol and the metrics), and writes it with
@@ -19,11 +19,12 @@ from pathlib import Path
 
 from seqmotion.cli.options import (
     add_clip_source,
+    add_generation_options,
+    add_model,
     add_refined_decoder,
-    add_seed,
-    add_temperature,
     add_word_features,
     declare_outputs,
+    generation_options,
     parse_named_models,
     positive_int,
     text_encoder_sources,
@@ -39,8 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Evaluate a model (and baselines) on the adjacent test pairs of a sequential dataset with the "
         "paper's protocol; every metric is the mean ± 95%% CI over --replications.",
     )
-    parser.add_argument("--checkpoint", default="default", metavar="RUN",
-                        help="model folder to evaluate, or 'default' for the shipped model")
+    add_model(parser, "model folder to evaluate, or 'default' for the shipped model")
     parser.add_argument("--data", type=Path, required=True, metavar="DIR",
                         help="sequential dataset with a test split (the built-in corpus, BABEL-TEACH, STDM)")
     parser.add_argument("--split", default="test", help="which split's adjacent pairs to evaluate (default test)")
@@ -61,17 +61,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "joined tokens cropped to 40 (ours: 20 per text), --slerp interpolates every dim "
                         "linearly (ours slerps the rotations), every segment is decoded on its own, "
                         "temperature 1 (docs/official-checkpoints.md)")
-    parser.add_argument("--slerp", action="store_true", help="apply the official Slerp at the boundaries")
-    add_temperature(parser, 1.0)  # the paper's sampling
+    # The paper's protocol decodes every segment on its own and samples at temperature 1.
+    add_generation_options(parser, decoding="segment")
     add_refined_decoder(parser)
-    parser.add_argument("--joint-decoding", action="store_true",
-                        help="decode the codes across the boundary as one sequence (seqmotion's default for "
-                        "generation; the paper's protocol decodes every segment on its own)")
     parser.add_argument("--label-seeds", type=int, default=5, metavar="N",
                         help="on labelled data (the built-in corpus): seeds over which every test sequence is "
                         "generated whole for the label-following table (default 5; 0 skips it)")
     parser.add_argument("--threads", type=positive_int, default=None, metavar="N", help="CPU threads for torch")
-    add_seed(parser)
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.md", help="also write the table here")
     parser.add_argument("--json", type=Path, default=None, metavar="FILE", help="write every estimate as JSON")
     declare_outputs(parser, out="file", json="file")
@@ -105,8 +101,8 @@ def _load_evaluator(args: argparse.Namespace):
 def _evaluator_location(args: argparse.Namespace) -> tuple[Path, bool]:
     """(evaluator path, whether it is the shipped one): --evaluator, DATA/evaluator, or for a built-in
     corpus the evaluator shipped with the package."""
-    from seqmotion import pretrained
     from seqmotion.data.sequential import corpus_identity
+    from seqmotion.modelio import pretrained
 
     if args.evaluator is not None:
         return args.evaluator, False
@@ -145,8 +141,8 @@ def run(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     import torch
 
-    from seqmotion import pretrained
     from seqmotion.data import load_sequential
+    from seqmotion.data.folders import training_normalizer
     from seqmotion.evaluation.label_following import evaluate_label_following, pipeline_generator
     from seqmotion.evaluation.protocol import (
         EvaluatorEmbedder,
@@ -158,23 +154,22 @@ def _evaluate(args: argparse.Namespace) -> int:
         load_test_pairs,
     )
     from seqmotion.fileio import write_text
-    from seqmotion.model import check_temperature
     from seqmotion.model.config import ModelConfig
+    from seqmotion.modelio import pretrained
     from seqmotion.pipeline import SequentialMotionPipeline
-    from seqmotion.training.datasets import training_normalizer
 
-    temperature = check_temperature(args.temperature)  # before the slow loads
     official = args.protocol == "official"
-    if official and (args.joint_decoding or temperature != 1.0):
+    options = generation_options(args, linear_slerp=official)  # before the slow loads
+    if official and (options.decoding == "joint" or options.temperature != 1.0):
         raise InputError("--protocol official decodes every segment on its own at temperature 1: drop "
-                         "--joint-decoding / --temperature")
+                         "--decoding joint / --temperature")
     if args.label_seeds < 0:
         raise InputError(f"--label-seeds must be >= 0, got {args.label_seeds}")
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     if not args.data.is_dir():
         raise InputError(f"--data folder not found: {args.data}")
-    models = [("Ours", args.checkpoint), *parse_named_models(args.baseline, '--baseline')]
+    models = [("Ours", args.model), *parse_named_models(args.baseline, '--baseline')]
     folders = [(name, pretrained.resolve_model_dir(run)) for name, run in models]
     for name, folder in folders:  # refuse a checkpoint of another representation before any work
         config = ModelConfig.load(folder / pretrained.MODEL_CONFIG_FILE)
@@ -182,7 +177,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             raise CheckpointError(f"{name} ({folder}) was trained on {config.feature_dim}-d features; the "
                                   "evaluation needs HumanML3D's 263-d representation")
     protocol_config = ProtocolConfig(replications=args.replications, mm_repeats=args.mm_repeats,
-                                     mm_times=min(10, args.mm_repeats), seed=args.seed)
+                                     mm_times=min(10, args.mm_repeats), seed=options.seed)
     evaluator, normalizer, words = _load_evaluator(args)
     pairs = load_test_pairs(str(args.data), args.split, min_pairs=protocol_config.batch_size,
                             official_text_crop=official)
@@ -198,20 +193,20 @@ def _evaluate(args: argparse.Namespace) -> int:
         pipe = SequentialMotionPipeline.from_pretrained(folder, device="cpu",
                                                         refined_decoder=not args.no_refined_decoder,
                                                         **text_encoder_sources(args))
-        source = ModelPairSource(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
-                                 temperature=temperature, linear_slerp=official, batch_of_one=official)
+        source = ModelPairSource(pipe, options, batch_of_one=official)
         log.info("evaluating %s (%s) on %d test pairs, %d replications", name, folder, len(pairs),
                  protocol_config.replications)
         # What differs from the paper's model is part of what was measured: say so in the row's name.
-        notes = [f"temperature {temperature:g}"] if temperature != 1.0 else []
+        notes = [f"temperature {options.temperature:g}"] if options.temperature != 1.0 else []
         notes += ["refined decoder"] if pipe.refined_decoder else []
         row = f"{name} ({', '.join(notes)})" if notes else name
         rows[row] = protocol.evaluate(source.generate)
         if args.label_seeds and labelled:
-            generate = pipeline_generator(pipe, slerp=args.slerp, joint_decoding=args.joint_decoding,
-                                          temperature=temperature)
+            # Whole sequences as the pipeline generates them, with this row's options (its linear
+            # Slerp included) but the user's text: side references resolved unless switched off.
+            generate = pipeline_generator(pipe, options)
             report = evaluate_label_following(labelled, args.data, generate,
-                                              [args.seed + 1000 * s for s in range(args.label_seeds)])
+                                              [options.seed + 1000 * s for s in range(args.label_seeds)])
             label_tables[row] = report.table()
             label_json[row] = report.as_dict()
     table = format_table(rows)

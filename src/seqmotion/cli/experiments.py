@@ -9,6 +9,7 @@ import argparse
 from pathlib import Path
 
 from seqmotion.cli.options import add_word_features, declare_outputs, parse_named_models, positive_int
+from seqmotion.presets import PRESETS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,7 +24,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     tables.add_argument("--data", type=Path, required=True, metavar="DIR",
                         help="sequential dataset (the built-in corpus, BABEL-TEACH, STDM)")
-    tables.add_argument("--budget", choices=("cpu", "full", "tiny"), default="cpu",
+    tables.add_argument("--budget", choices=sorted(p.budget_name for p in PRESETS.values()), default="cpu",
                         help="cpu: small sizes, short equal training, 5 replications (~2 h on 2 cores); "
                         "full: the paper's sizes and recipes, 20 replications (a GPU); tiny: seconds, for tests")
     tables.add_argument("--work", type=Path, required=True, metavar="DIR",

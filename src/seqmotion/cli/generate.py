@@ -20,34 +20,26 @@ import logging
 import os
 import shutil
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 from seqmotion.cli.options import (
     add_clip_source,
+    add_generation_options,
     add_glove_dir,
+    add_model,
     add_output,
     add_refined_decoder,
-    add_resolve_references,
-    add_seed,
-    add_temperature,
+    generation_options,
     text_encoder_sources,
 )
 from seqmotion.errors import InputError
 from seqmotion.fileio import folder_lock
-from seqmotion.model import ModelConfig, check_temperature
-from seqmotion.pipeline import (
-    DEFAULT_TEMPERATURE,
-    MAX_NUM_SAMPLES,
-    QUANTIZATIONS,
-    MotionSequence,
-    ScriptItem,
-    SequentialMotionPipeline,
-    load_script,
-    parse_item,
-    resolve_seed,
-)
-from seqmotion.pipeline.script import plan_segments
-from seqmotion.pretrained import DEFAULT_NAME, MODEL_CONFIG_FILE, resolve_model_dir
+from seqmotion.model import ModelConfig
+from seqmotion.modelio.pretrained import MODEL_CONFIG_FILE, resolve_model_dir
+from seqmotion.pipeline import MotionSequence, ScriptItem, SequentialMotionPipeline, load_script
+from seqmotion.pipeline.quantize import QUANTIZATIONS
+from seqmotion.pipeline.script import parse_item, plan_segments
 
 log = logging.getLogger(__name__)
 _STAGING_PREFIX = ".seqmotion-generate-"
@@ -73,17 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_output(parser, "folder", help_text="output folder (created if missing)")
     parser.add_argument("--name", default=DEFAULT_OUTPUT_NAME,
                         help=f"base name of the files (default {DEFAULT_OUTPUT_NAME})")
-    parser.add_argument("--model", default=DEFAULT_NAME, help="model folder, or 'default' for the shipped model")
-    add_seed(parser)
-    # Plain int: the range is checked in run(), so a bad value is a one-line error like the others.
-    parser.add_argument("--num-samples", type=int, default=1, help="independent samples, generated as one batch")
-    parser.add_argument("--slerp", action="store_true", help="Slerp post-processing at segment boundaries")
-    add_temperature(parser, DEFAULT_TEMPERATURE)
-    add_resolve_references(parser)
+    add_model(parser)
+    add_generation_options(parser, num_samples=True)
     add_refined_decoder(parser)
-    parser.add_argument("--segment-decoding", action="store_true",
-                        help="decode every segment on its own as the official code does (default: the snippet "
-                        "codes are decoded as one sequence across boundaries)")
     parser.add_argument("--quantize", choices=QUANTIZATIONS,
                         help="int8: dynamic quantisation (CPU only); bf16: the rollout in bfloat16 (fast on CPUs "
                         "with AMX / AVX-512 BF16 and on GPUs)")
@@ -131,10 +115,7 @@ def write_outputs(motion: MotionSequence, folder: Path, name: str, video: bool, 
 def run(args: argparse.Namespace) -> int:
     items = read_items(args.texts, args.file)
     name = check_name(args.name)
-    if not 1 <= args.num_samples <= MAX_NUM_SAMPLES:
-        raise InputError(f"--num-samples must be in [1, {MAX_NUM_SAMPLES}], got {args.num_samples}")
-    seed = resolve_seed(args.seed)
-    temperature = check_temperature(args.temperature)
+    options = generation_options(args).with_seed()
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise InputError(f"output folder {out} exists and is not a folder")
@@ -145,10 +126,7 @@ def run(args: argparse.Namespace) -> int:
     pipe = SequentialMotionPipeline.from_pretrained(args.model, device=args.device, quantize=args.quantize,
                                                     refined_decoder=not args.no_refined_decoder,
                                                     **text_encoder_sources(args))
-    motions = pipe.generate([item.text for item in items], [item.seconds for item in items], seed=seed,
-                            num_samples=args.num_samples, slerp=args.slerp,
-                            joint_decoding=not args.segment_decoding, temperature=temperature,
-                            resolve_references=not args.no_resolve_references)
+    motions = pipe([item.text for item in items], [item.seconds for item in items], options).motions
 
     created = not out.exists()
     with folder_lock(out, "generate"):
@@ -159,7 +137,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_all(motions: list, out: Path, name: str, created: bool, args: argparse.Namespace) -> None:
+def _write_all(motions: Sequence[MotionSequence], out: Path, name: str, created: bool,
+               args: argparse.Namespace) -> None:
     """Write every output through a staging folder, moved into ``out`` file by file at the end."""
     # Holding the folder's lock, any staging folder left here is a killed run's: remove it.
     for stale in out.glob(f"{_STAGING_PREFIX}*"):

@@ -7,6 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from seqmotion.errors import InputError
+from seqmotion.modelio.pretrained import DEFAULT_NAME
+from seqmotion.pipeline.options import DECODINGS, DEFAULT_TEMPERATURE, Decoding, GenerationOptions
 
 
 def positive_int(text: str) -> int:
@@ -23,22 +25,43 @@ def add_seed(parser: argparse.ArgumentParser, default: int = 0) -> None:
     parser.add_argument("--seed", type=int, default=default, help=f"random seed (default {default})")
 
 
-def add_temperature(parser: argparse.ArgumentParser, default: float) -> None:
-    """``--temperature T``: the scale of the latent sampling noise.
+def add_model(parser: argparse.ArgumentParser, help_text: str = "model folder, or 'default' for the shipped model"
+              ) -> None:
+    """``--model DIR``: the one spelling of "which model folder" on every command."""
+    parser.add_argument("--model", default=DEFAULT_NAME, help=f"{help_text} (default {DEFAULT_NAME})")
 
-    A plain float: the command checks the range with ``check_temperature``, so a bad value is the
-    same one-line error as the other bad input.
+
+def add_generation_options(parser: argparse.ArgumentParser, decoding: Decoding = "joint",
+                           num_samples: bool = False) -> None:
+    """The options of :class:`~seqmotion.pipeline.GenerationOptions`, one spelling on every command.
+
+    ``decoding`` is the command's default (``evaluate`` follows the paper's protocol and decodes
+    segment by segment); ``num_samples`` adds ``--num-samples``. Values are checked by
+    :func:`generation_options`, so a bad one is the same one-line error as other bad input.
     """
-    parser.add_argument("--temperature", type=float, default=default, metavar="T",
-                        help=f"scale of the latent sampling noise (default {default:g}): 1 samples as trained, "
-                        "lower is smoother and less varied, 0 the prior's mean")
-
-
-def add_resolve_references(parser: argparse.ArgumentParser) -> None:
-    """``--no-resolve-references``: let the model read "now with the other hand" as it is."""
+    add_seed(parser)
+    if num_samples:
+        parser.add_argument("--num-samples", type=int, default=1, metavar="K",
+                            help="independent samples, generated as one batch (default 1)")
+    parser.add_argument("--temperature", type=float, default=DEFAULT_TEMPERATURE, metavar="T",
+                        help=f"scale of the latent sampling noise (default {DEFAULT_TEMPERATURE:g}): 1 samples as "
+                        "trained, lower is smoother and less varied, 0 the prior's mean")
+    parser.add_argument("--decoding", choices=DECODINGS, default=decoding,
+                        help=f"'joint' decodes the snippet codes as one sequence across text boundaries, 'segment' "
+                        f"every segment on its own as the official code does (default {decoding})")
+    parser.add_argument("--slerp", action="store_true",
+                        help="the official Slerp post-processing at every segment boundary (implies segment decoding)")
     parser.add_argument("--no-resolve-references", action="store_true",
                         help="give the model a text that only asks for the other side ('now with the other hand') "
                         "as it is, instead of the previous text with its sides swapped")
+
+
+def generation_options(args: argparse.Namespace, linear_slerp: bool = False) -> GenerationOptions:
+    """The checked :class:`~seqmotion.pipeline.GenerationOptions` of :func:`add_generation_options`' flags."""
+    return GenerationOptions(seed=args.seed, num_samples=getattr(args, "num_samples", 1),
+                             temperature=args.temperature, decoding=args.decoding, slerp=args.slerp,
+                             linear_slerp=linear_slerp and args.slerp,
+                             resolve_references=not args.no_resolve_references)
 
 
 def add_refined_decoder(parser: argparse.ArgumentParser) -> None:

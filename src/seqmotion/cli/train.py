@@ -238,13 +238,13 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     # The trainers pull in the model and torch.distributed; import them only when training.
+    from seqmotion.devices import resolve_device
     from seqmotion.fileio import folder_lock, remove_stale_temporaries
     from seqmotion.training.autoencoder_trainer import train_autoencoder
     from seqmotion.training.decoder_trainer import train_decoder
     from seqmotion.training.distributed import setup_runtime, teardown_runtime
     from seqmotion.training.generator_trainer import train_generator
     from seqmotion.training.length_trainer import train_length
-    from seqmotion.training.loop import resolve_device
 
     if args.stage == "evaluator":
         _check_evaluator_options(args)
@@ -284,13 +284,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_evaluator(args: argparse.Namespace, train_config: StageTrainConfig) -> int:
     from seqmotion.evaluation.evaluator import EvaluatorConfig
+    from seqmotion.evaluation.evaluator_trainer import train_evaluator
     from seqmotion.evaluation.word_features import build_word_features
-    from seqmotion.training.evaluator_trainer import train_evaluator
 
-    sizes = {"paper": EvaluatorConfig.official, "small": EvaluatorConfig.small, "tiny": EvaluatorConfig.tiny}
     words = build_word_features(args.word_features, None if args.glove_dir is None else str(args.glove_dir))
-    result = train_evaluator(args.data, args.out, sizes[args.preset](), train_config, words, resume=args.resume,
-                             tensorboard=args.tensorboard, command=canonical_command(args))
+    result = train_evaluator(args.data, args.out, EvaluatorConfig.preset(args.preset), train_config, words,
+                             resume=args.resume, tensorboard=args.tensorboard, command=canonical_command(args))
     top1 = result.metrics.get("val_top1")
     tail = f", val in-batch top-1 {top1:.3f}" if top1 is not None else ""
     print(f"evaluator: {result.steps} steps, {result.epochs} epochs, {result.wall_time_s:.0f} s{tail} -> {args.out}")

@@ -6,6 +6,10 @@
 * :mod:`~seqmotion.data.humanml3d`: HumanML3D's ``new_joint_vecs``/``texts`` layout and Mean/Std.
 * :mod:`~seqmotion.data.sequential`: the paper's ``<name>_C000.npy`` + ``<name>.txt`` layout.
 * :mod:`~seqmotion.data.splits`: split files.
+* :mod:`~seqmotion.data.folders`: one split of a training folder of either layout, the pair crop
+  and the normaliser (what training and evaluation read).
+* :mod:`~seqmotion.data.labels`: the built-in corpus's structured segment labels.
+* :mod:`~seqmotion.data.bvh_import` / :mod:`~seqmotion.data.mocap_import`: real motion capture in.
 """
 
 from seqmotion.data.captions import (

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from seqmotion import skeleton as sk
-from seqmotion.synth.labels import BodyState, Reference, SegmentLabel, Side
+from seqmotion.data.labels import BodyState, Reference, SegmentLabel, Side
 
 _J = sk.JOINT_INDEX
 # Frames at the end of a segment whose median pose decides its final state.

@@ -38,12 +38,14 @@ import torch
 from torch import nn
 from torch.nn.utils.rnn import pack_padded_sequence
 
+from seqmotion.configs import VersionedConfig
 from seqmotion.errors import CheckpointError, InputError
 from seqmotion.model.layers import xavier_init_
-from seqmotion.model.text import POS_CATEGORIES
-from seqmotion.pretrained import load_normalizer, save_normalizer
+from seqmotion.model.text_encoders import POS_CATEGORIES
+from seqmotion.modelio.checkpoint import load_json, load_weights, read_torch_checkpoint, save_json, save_weights
+from seqmotion.modelio.pretrained import load_normalizer, save_normalizer
+from seqmotion.presets import PRESET_NAMES, PRESETS
 from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import load_json, load_weights, read_torch_checkpoint, save_json, save_weights
 
 EVALUATOR_CONFIG_VERSION = 1
 CONTACT_DIMS = 4  # the 4 foot-contact flags at the end of a 263-d frame; the evaluator ignores them
@@ -56,8 +58,15 @@ _FOLDER_FORMAT = "seqmotion-text-motion-evaluator"
 
 
 @dataclasses.dataclass(frozen=True)
-class EvaluatorConfig:
-    """Sizes of the text-motion matching evaluator. Defaults are the official T2M / ST2M sizes."""
+class EvaluatorConfig(VersionedConfig):
+    """Sizes of the text-motion matching evaluator. Defaults are the official T2M / ST2M sizes.
+
+    Saved inside ``evaluator_config.json`` (:class:`~seqmotion.configs.VersionedConfig`: a bad
+    record raises ``CheckpointError``); the named sizes live in :mod:`seqmotion.presets`.
+    """
+
+    config_label = "evaluator config"
+    config_version = EVALUATOR_CONFIG_VERSION
 
     version: int = EVALUATOR_CONFIG_VERSION
     word_dim: int = 300
@@ -72,18 +81,10 @@ class EvaluatorConfig:
     unit_length: int = 4
     motion_features: int = 263
 
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            # JSON from disk can carry "512", 512.0 or true where an int belongs; name the field.
-            if not isinstance(value, int) or isinstance(value, bool):
-                raise InputError(f"evaluator config field {f.name} must be an integer, got {value!r}")
-            if f.name != "version" and value <= 0:
-                raise InputError(f"evaluator config field {f.name} must be positive, got {value}")
-        if self.version != EVALUATOR_CONFIG_VERSION:
-            raise InputError(
-                f"evaluator config version {self.version} is not supported (expected {EVALUATOR_CONFIG_VERSION})"
-            )
+    def validate(self) -> None:
+        for name in self.fields_of_type(int):
+            if name != "version" and getattr(self, name) <= 0:
+                raise InputError(f"evaluator config field {name} must be positive, got {getattr(self, name)}")
         if self.pos_dim != len(POS_CATEGORIES):
             raise InputError(f"pos_dim must be {len(POS_CATEGORIES)} (T2M's POS one-hot), got {self.pos_dim}")
         if self.unit_length != 4:
@@ -100,55 +101,26 @@ class EvaluatorConfig:
         return self.motion_features - CONTACT_DIMS
 
     @classmethod
+    def preset(cls, name: str) -> EvaluatorConfig:
+        """The evaluator sizes of the ``paper``, ``small`` or ``tiny`` preset."""
+        if name not in PRESET_NAMES:
+            raise InputError(f"unknown evaluator preset {name!r}; choose one of {', '.join(PRESET_NAMES)}")
+        return cls(**PRESETS[name].evaluator)
+
+    @classmethod
     def official(cls) -> EvaluatorConfig:
-        """T2M's / ST2M's sizes; the only sizes that load the official checkpoints."""
-        return cls()
+        """T2M's / ST2M's sizes (the ``paper`` preset); the only sizes that load the official checkpoints."""
+        return cls.preset("paper")
 
     @classmethod
     def small(cls) -> EvaluatorConfig:
-        """An evaluator that trains on two CPU cores in minutes."""
-        return cls(text_hidden=256, movement_hidden=256, movement_latent=256, motion_hidden=256, embedding_dim=256)
+        """An evaluator that trains on two CPU cores in minutes (the ``small`` preset)."""
+        return cls.preset("small")
 
     @classmethod
     def tiny(cls) -> EvaluatorConfig:
-        """For tests: builds and runs in milliseconds."""
-        return cls(text_hidden=16, movement_hidden=16, movement_latent=16, motion_hidden=16, embedding_dim=16)
-
-    def to_dict(self) -> dict[str, int]:
-        return dataclasses.asdict(self)
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n"
-
-    @classmethod
-    def from_dict(cls, data: Any) -> EvaluatorConfig:
-        """Rebuild a config; unknown, missing or invalid fields and other versions raise CheckpointError."""
-        if not isinstance(data, dict):
-            raise CheckpointError(f"evaluator config must be a JSON object, got {type(data).__name__}")
-        if data.get("version") != EVALUATOR_CONFIG_VERSION:
-            raise CheckpointError(
-                f"evaluator config field version is {data.get('version')!r}; this seqmotion reads version "
-                f"{EVALUATOR_CONFIG_VERSION} (retrain the evaluator or use the matching release)"
-            )
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise CheckpointError(f"evaluator config has unknown field(s): {', '.join(unknown)}")
-        missing = sorted(names - set(data))
-        if missing:
-            raise CheckpointError(f"evaluator config is missing field(s): {', '.join(missing)}")
-        try:
-            return cls(**data)
-        except InputError as exc:
-            raise CheckpointError(f"invalid evaluator config: {exc}") from exc
-
-    @classmethod
-    def from_json(cls, text: str) -> EvaluatorConfig:
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise CheckpointError(f"evaluator config is not valid JSON: {exc}") from exc
-        return cls.from_dict(data)
+        """For tests: builds and runs in milliseconds (the ``tiny`` preset)."""
+        return cls.preset("tiny")
 
 
 # Networks ----------------------------------------------------------------------------------

@@ -48,8 +48,8 @@ from seqmotion.representation import features_to_joints
 from seqmotion.synth.grammar import test_only_template_ids
 
 if TYPE_CHECKING:
-    from seqmotion.pipeline import SequentialMotionPipeline
-from seqmotion.synth.labels import BodyState, Category, Direction, Reference, SegmentLabel, Side
+    from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
+from seqmotion.data.labels import BodyState, Category, Direction, Reference, SegmentLabel, Side
 
 _J = sk.JOINT_INDEX
 
@@ -470,16 +470,13 @@ class LabelFollowingReport:
 GenerateFn = Callable[[SequentialSample, int], tuple[np.ndarray, list[int]]]
 
 
-def pipeline_generator(pipeline: SequentialMotionPipeline, **options: object) -> GenerateFn:
-    """A :data:`GenerateFn` that gives ``pipeline`` each sample's real texts and durations.
-
-    ``options`` are the pipeline's generation options (slerp, joint_decoding, temperature,
-    resolve_references); the pipeline validates them.
-    """
+def pipeline_generator(pipeline: SequentialMotionPipeline, options: GenerationOptions) -> GenerateFn:
+    """A :data:`GenerateFn` that gives ``pipeline`` each sample's real texts and durations,
+    generated with ``options`` at the seed the caller asks for."""
     def generate(sample: SequentialSample, seed: int) -> tuple[np.ndarray, list[int]]:
         texts = [segment.caption.text for segment in sample.segments]
         seconds = [segment.length / pipeline.fps for segment in sample.segments]
-        motion = pipeline(texts, seconds, seed=seed, **options)
+        motion = pipeline(texts, seconds, options.replace(seed=seed)).motions[0]
         return motion.joints, [span.start for span in motion.spans]
 
     return generate

@@ -32,6 +32,8 @@ import numpy as np
 import torch
 
 from seqmotion.data import load_sequential
+from seqmotion.data.folders import crop_pair
+from seqmotion.data.labels import SegmentLabel
 from seqmotion.errors import InputError
 from seqmotion.evaluation.context import ContextResult, check_sequence
 from seqmotion.evaluation.evaluator import TextMotionEvaluator
@@ -49,15 +51,16 @@ from seqmotion.evaluation.metrics import (
 )
 from seqmotion.evaluation.transitions import transition_fluency
 from seqmotion.evaluation.word_features import WordFeatures, pair_tagged_text
-from seqmotion.model import SequentialMotionGenerator, check_temperature
+from seqmotion.model import SequentialMotionGenerator
+from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 from seqmotion.representation import Normalizer, features_to_joints
-from seqmotion.synth.labels import SegmentLabel
-from seqmotion.training.datasets import crop_pair
 
 log = logging.getLogger(__name__)
 
 UNIT_LENGTH = 4
 MAX_SEGMENT_FRAMES = 196
+# How the paper's protocol generates: every segment decoded on its own, sampled as trained.
+PAPER_OPTIONS = GenerationOptions(decoding="segment")
 
 METRICS: tuple[tuple[str, str], ...] = (
     ("top1", "R-prec. top-1 ↑"), ("top2", "top-2 ↑"), ("top3", "top-3 ↑"), ("fid", "FID ↓"),
@@ -162,18 +165,16 @@ def real_pair_motions(pairs: Sequence[TestPair], rng: np.random.Generator | None
 class ModelPairSource:
     """Generates the test pairs with a trained model (see the module docstring for each mode)."""
 
-    def __init__(self, pipeline, slerp: bool = False, joint_decoding: bool = False, batch: int = 128,
-                 temperature: float = 1.0, linear_slerp: bool = False, batch_of_one: bool = False) -> None:
+    def __init__(self, pipeline: SequentialMotionPipeline, options: GenerationOptions = PAPER_OPTIONS,
+                 batch: int = 128, batch_of_one: bool = False) -> None:
+        """``options``' seed is ignored: :meth:`generate` takes each replication's."""
         self.pipeline = pipeline
         self.model: SequentialMotionGenerator = pipeline.model
-        self.slerp = slerp
-        self.linear_slerp = linear_slerp
+        self.options = options
         # The official evaluation generates one pair at a time, so no text ever meets another's
         # padding; masked attention over a batch gives exactly those outputs, also for a model
         # whose attention is unmasked (attention_padding_mask=False).
         self.mask_padding = True if batch_of_one else None
-        self.temperature = check_temperature(temperature)
-        self.joint_decoding = joint_decoding
         self.batch = batch
 
     def generate(self, pairs: Sequence[TestPair], seed: int) -> PairMotions:
@@ -188,9 +189,7 @@ class ModelPairSource:
         counts_b = torch.tensor([p.snippets[1] for p in pairs], dtype=torch.int64)
         if self.model.config.mode == "t2m_joint":
             return self._generate_joint(pairs, counts_a, counts_b, seed)
-        stream = self.pipeline.stream(batch=len(pairs), seed=seed, slerp=self.slerp,
-                                      joint_decoding=self.joint_decoding, temperature=self.temperature,
-                                      linear_slerp=self.linear_slerp)
+        stream = self.pipeline.stream(self.options.replace(seed=seed), batch=len(pairs))
         stream.add_segment([p.text_a for p in pairs], counts_a, [p.tagged_a for p in pairs], self.mask_padding)
         stream.add_segment([p.text_b for p in pairs], counts_b, [p.tagged_b for p in pairs], self.mask_padding)
         return [(np.concatenate(segments), len(segments[0])) for segments in stream.segments]
@@ -202,7 +201,7 @@ class ModelPairSource:
             segment = self.model.generate_segment([p.text_b for p in pairs], counts_a + counts_b,
                                                   prev_texts=[p.text_a for p in pairs],
                                                   generator=torch.Generator().manual_seed(seed),
-                                                  temperature=self.temperature)
+                                                  temperature=self.options.temperature)
             motion = self.pipeline.normalizer.denormalize_torch(segment.motion).to("cpu", torch.float32).numpy()
         frames = ((counts_a + counts_b) * UNIT_LENGTH).tolist()
         return [(motion[b, : frames[b]], int(counts_a[b]) * UNIT_LENGTH) for b in range(len(pairs))]

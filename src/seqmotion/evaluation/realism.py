@@ -30,10 +30,10 @@ import numpy as np
 
 from seqmotion import skeleton as sk
 from seqmotion.data import SequentialSample
+from seqmotion.data.labels import BodyState, Direction, SegmentLabel
 from seqmotion.errors import InputError
 from seqmotion.evaluation.label_following import heading_angles
 from seqmotion.representation import features_to_joints, joints_to_features
-from seqmotion.synth.labels import BodyState, Direction, SegmentLabel
 
 _J = sk.JOINT_INDEX
 FPS = sk.FPS

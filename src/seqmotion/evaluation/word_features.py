@@ -22,13 +22,13 @@ import torch
 from torch import nn
 
 from seqmotion.errors import CheckpointError, InputError
-from seqmotion.model.text import (
+from seqmotion.model.text_cache import check_texts
+from seqmotion.model.text_encoders import (
     GLOVE_VECTOR_DIM,
     POS_CATEGORIES,
     VIP_GROUP_OF_WORD,
     GloveTokenEncoder,
     MiniLMEncoder,
-    check_texts,
     parse_tagged_tokens,
 )
 

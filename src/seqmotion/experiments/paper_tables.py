@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 
-from seqmotion import pretrained
 from seqmotion.errors import InputError
 from seqmotion.evaluation.metrics import Estimate
 from seqmotion.evaluation.protocol import (
@@ -48,7 +47,9 @@ from seqmotion.evaluation.protocol import (
 )
 from seqmotion.fileio import write_text
 from seqmotion.model.config import ModelConfig
-from seqmotion.training.checkpoint import file_sha256, load_json, save_json
+from seqmotion.modelio import pretrained
+from seqmotion.modelio.checkpoint import file_sha256, load_json, save_json
+from seqmotion.presets import PRESETS, Preset
 from seqmotion.training.config import (
     AutoencoderTrainConfig,
     EvaluatorTrainConfig,
@@ -74,15 +75,16 @@ class Budget:
     protocol: ProtocolConfig
 
 
-BUDGETS: dict[str, Budget] = {
-    "cpu": Budget("cpu", "small", "small", 5000, 400, 4, 8,
-                  ProtocolConfig(replications=5, mm_texts=50, mm_repeats=10, mm_times=10, generation_batch=256)),
-    "full": Budget("full", "paper", "paper", None, None, 0, None, ProtocolConfig()),
-    # Seconds, for tests: tiny sizes and R-precision in batches of 4 (a tiny corpus has ~18 test pairs).
-    "tiny": Budget("tiny", "tiny", "tiny", 10, 8, 2, 1,
-                   ProtocolConfig(replications=2, batch_size=4, diversity_times=8, mm_texts=4, mm_repeats=3,
-                                  mm_times=2, jerk_window=8)),
-}
+def _budget(preset: Preset) -> Budget:
+    """The experiment budget that ``preset`` names (its model and evaluator sizes are the preset's)."""
+    fields = dict(preset.budget)
+    protocol = ProtocolConfig(**fields.pop("protocol"))
+    return Budget(name=preset.budget_name, model_preset=preset.name, evaluator_preset=preset.name,
+                  protocol=protocol, **fields)
+
+
+# One budget per preset (seqmotion.presets), by the budget's own name, alphabetically.
+BUDGETS: dict[str, Budget] = {b.name: b for b in sorted(map(_budget, PRESETS.values()), key=lambda b: b.name)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -259,18 +261,17 @@ class PaperTables:
 
     def train_evaluator(self) -> None:
         from seqmotion.evaluation.evaluator import EvaluatorConfig
+        from seqmotion.evaluation.evaluator_trainer import train_evaluator
         from seqmotion.evaluation.word_features import build_word_features
-        from seqmotion.training.evaluator_trainer import train_evaluator
 
         if _stage_done(self.evaluator_dir, "evaluator"):
             return
-        sizes = {"paper": EvaluatorConfig.official, "small": EvaluatorConfig.small, "tiny": EvaluatorConfig.tiny}
         config = train_preset("evaluator", self.budget.evaluator_preset)
         assert isinstance(config, EvaluatorTrainConfig)
         if self.budget.evaluator_epochs is not None:
             config = dataclasses.replace(config, epochs=self.budget.evaluator_epochs)
         log.info("training the evaluator into %s", self.evaluator_dir)
-        train_evaluator(self.data, self.evaluator_dir, sizes[self.budget.evaluator_preset](), config,
+        train_evaluator(self.data, self.evaluator_dir, EvaluatorConfig.preset(self.budget.evaluator_preset), config,
                         build_word_features(self.word_features_kind, self.glove_dir))
 
     def train_autoencoder(self) -> None:
@@ -287,7 +288,7 @@ class PaperTables:
 
     def train_variant(self, key: str) -> None:
         from seqmotion.training.generator_trainer import train_generator
-        from seqmotion.training.loop import CACHE_DIR
+        from seqmotion.training.run_folder import CACHE_DIR
 
         run = self.run_dir(key)
         if _stage_done(run, "generator"):
@@ -313,7 +314,7 @@ class PaperTables:
 
     def _pair_snippets(self) -> list[int]:
         """Curriculum length (max of the cropped A and B, in snippets) of every training pair."""
-        from seqmotion.training.datasets import load_split
+        from seqmotion.data.folders import load_split
 
         if self._snippets is None:
             unit = 4
@@ -325,13 +326,13 @@ class PaperTables:
 
     def evaluate(self, row_keys: list[str]) -> dict[str, dict[str, Estimate]]:
         """Evaluate the rows whose result file is missing; return every requested row."""
+        from seqmotion.data.folders import training_normalizer
         from seqmotion.evaluation.evaluator import load_evaluator
         from seqmotion.evaluation.protocol import EvaluatorEmbedder, ModelPairSource, Protocol, load_test_pairs
         from seqmotion.evaluation.word_features import build_word_features
         from seqmotion.model.generator import join_texts
-        from seqmotion.model.text import build_text_feature_cache
-        from seqmotion.pipeline import SequentialMotionPipeline
-        from seqmotion.training.datasets import training_normalizer
+        from seqmotion.model.text_cache import build_text_feature_cache
+        from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 
         results_dir = self.work / "results"
         missing = [k for k in row_keys if not _row_current(results_dir / f"{k}.json", self._row_decoder(k))]
@@ -356,8 +357,9 @@ class PaperTables:
                         joined = sorted({join_texts(p.text_a, p.text_b) for p in pairs})
                         shared_text.precompute(texts, [*texts, *joined])
                     pipe = SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=shared_text)
-                    source = ModelPairSource(pipe, slerp=row.slerp, joint_decoding=row.joint_decoding,
-                                             batch=self.budget.protocol.generation_batch)
+                    options = GenerationOptions(decoding="joint" if row.joint_decoding else "segment",
+                                                slerp=row.slerp)
+                    source = ModelPairSource(pipe, options, batch=self.budget.protocol.generation_batch)
                     result = protocol.evaluate(source.generate)
                 seconds = time.perf_counter() - started
                 save_json(results_dir / f"{key}.json", {"row": key, "title": row.title, "budget": self.budget.name,

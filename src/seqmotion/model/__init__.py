@@ -29,13 +29,8 @@ from seqmotion.model.generator import (
 )
 from seqmotion.model.length import LengthEstimator, length_loss, sample_num_snippets
 from seqmotion.model.losses import GeneratorLosses
-from seqmotion.model.text import (
-    ClipTextEncoder,
-    FrozenTextFeatureCache,
-    GloveTokenEncoder,
-    MiniLMEncoder,
-    build_text_feature_cache,
-)
+from seqmotion.model.text_cache import FrozenTextFeatureCache, build_text_feature_cache
+from seqmotion.model.text_encoders import ClipTextEncoder, GloveTokenEncoder, MiniLMEncoder
 
 __all__ = [
     "CONFIG_VERSION",

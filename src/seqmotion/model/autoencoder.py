@@ -20,8 +20,8 @@ after the generator that retrains the decoder alone, encoder frozen, on windows 
 boundaries. An L1 reconstruction scores every frame on its own, so the decoder is free to let
 a pose that should hold still flicker by a few hundredths of a unit from frame to frame; at a
 text boundary, where the corpus's motions come to rest, that flicker is most of the transition
-fluency the paper measures (the shipped model's reconstruction of *real* motion scored 1.9x the
-real motion's fluency). A velocity term, L1 between the frame-to-frame changes, removes it.
+fluency the paper measures (docs/training.md has the figures). A velocity term, L1 between the
+frame-to-frame changes, removes it.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
-"""The model's configuration: one frozen dataclass, three size presets, versioned JSON.
+"""The model's configuration: one frozen dataclass, saved as versioned JSON; sizes from the presets.
 
-Every switch that the paper's tables turn (Tab. 2-5: baselines, ablations, the number K of
-transition tokens, the transition-loss weight, the length curriculum) is a field here, so a
-checkpoint's ``config.json`` says exactly which variant produced it.
+Every switch that the paper's tables turn (Tab. 2-5: baselines, ablations, K (num_trans_tokens),
+the transition-loss weight, the length curriculum) is a field here, so a checkpoint's
+``model_config.json`` says exactly which variant produced it. The preset sizes live in
+:mod:`seqmotion.presets`; the JSON handling in :mod:`seqmotion.configs`.
 
 Modes (paper §4.3):
 
@@ -22,14 +23,12 @@ silently changed; :meth:`ModelConfig.preset` builds consistent ones.
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
-import os
-import typing
+from types import MappingProxyType
 from typing import Any, Literal, get_args
 
-from seqmotion.errors import CheckpointError, InputError
-from seqmotion.fileio import atomic_write, read_text_file
+from seqmotion.configs import VersionedConfig
+from seqmotion.errors import InputError
+from seqmotion.presets import PRESET_NAMES, PRESETS
 
 CONFIG_VERSION = 1
 
@@ -44,8 +43,6 @@ ValidationLatent = Literal["prior", "posterior"]
 # typo or a tampered file, refused before anything is allocated.
 _MAX_SIZE = 65536
 
-PRESET_NAMES = ("paper", "small", "tiny")
-
 # Widths of the frozen encoders' outputs; they fix the input size of the trainable layers.
 _SENTENCE_DIMS = {"minilm": 384, "clip": 512}
 _TOKEN_DIMS = {"minilm": 384, "glove": 300}
@@ -53,12 +50,24 @@ _POS_DIMS = {"minilm": 0, "glove": 15}
 
 
 @dataclasses.dataclass(frozen=True)
-class ModelConfig:
+class ModelConfig(VersionedConfig):
     """Sizes, switches and loss weights of the sequential text-to-motion model.
 
     Defaults are the paper's sizes (the ``paper`` preset). Use :meth:`preset` for the others and
-    ``dataclasses.replace`` for single changes; every instance is validated on creation.
+    ``dataclasses.replace`` for single changes; every instance is validated on creation. Saved
+    as ``model_config.json`` (:class:`~seqmotion.configs.VersionedConfig`: a bad file raises
+    ``CheckpointError``).
     """
+
+    config_label = "model config"
+    config_version = CONFIG_VERSION
+    # Fields added after version 1 was released, with the value that reproduces the older models,
+    # so their checkpoints keep working without a version bump.
+    added_field_defaults = MappingProxyType({
+        "fusion_previous_words": False, "prior_ratio": 0.0, "prior_path_scope": "all", "posterior_mirror_ratio": 0.0,
+        "time_to_arrival": "remaining", "flip_backward_words": False, "first_query": "global",
+        "attention_padding_mask": True, "curriculum_min_stage_items": 1, "validation_latent": "prior",
+    })
 
     version: int = CONFIG_VERSION
     mode: Mode = "st2m"
@@ -95,7 +104,8 @@ class ModelConfig:
     num_gru_layers: int = 1
     max_positions: int = 300
 
-    # Transition reasoning (Eq. 3-4).
+    # Transition reasoning (Eq. 3-4). K (num_trans_tokens): the learnable transition tokens, whose
+    # transformer outputs are the segment's first K start codes (Tab. 5 varies K: 1, 2, 3, 5).
     use_transition_module: bool = True
     num_trans_tokens: int = 2
     trans_layers: int = 4
@@ -125,6 +135,8 @@ class ModelConfig:
     # motion (not in the paper). Its z then cannot tell which side acts or which way the body
     # turns, so the decoder has to take the side from the text; the losses keep the true target.
     posterior_mirror_ratio: float = 0.0
+    # Segmented training (§3.4): the rule that records which variant a checkpoint is. The training
+    # preset may only tighten it for wall time; training.config.curriculum_config merges the two.
     curriculum: bool = True
     curriculum_start_snippets: int = 10
     curriculum_max_sub_epochs: int = 50
@@ -154,25 +166,16 @@ class ModelConfig:
     # posterior's without teacher forcing (the official validation).
     validation_latent: ValidationLatent = "prior"
 
-    def __post_init__(self) -> None:
-        _check_field_types(self)
-        if self.version != CONFIG_VERSION:
-            raise InputError(f"model config version {self.version} is not supported (expected {CONFIG_VERSION})")
-        for name in ("mode", "global_text_encoder", "local_text_encoder", "prior_path_scope", "time_to_arrival",
-                     "first_query", "validation_latent"):
-            allowed = get_args(_FIELD_TYPES[name])
-            if getattr(self, name) not in allowed:
-                raise InputError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if _FIELD_TYPES[f.name] is int and f.name != "version" and value <= 0:
-                raise InputError(f"{f.name} must be a positive integer, got {value}")
-            if _FIELD_TYPES[f.name] is int and value > _MAX_SIZE:
-                raise InputError(f"{f.name} = {value} is beyond any model seqmotion builds (at most {_MAX_SIZE})")
-            if _FIELD_TYPES[f.name] is float and not math.isfinite(value):
-                raise InputError(f"{f.name} must be a finite number, got {value}")
-            if _FIELD_TYPES[f.name] is float and value < 0:
-                raise InputError(f"{f.name} must be >= 0, got {value}")
+    def validate(self) -> None:
+        for name in self.fields_of_type(int):
+            value = getattr(self, name)
+            if name != "version" and value <= 0:
+                raise InputError(f"{name} must be a positive integer, got {value}")
+            if value > _MAX_SIZE:
+                raise InputError(f"{name} = {value} is beyond any model seqmotion builds (at most {_MAX_SIZE})")
+        for name in self.fields_of_type(float):
+            if getattr(self, name) < 0:
+                raise InputError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.contact_dim >= self.feature_dim:
             raise InputError("contact_dim must be smaller than feature_dim")
         if self.unit_length != 4:
@@ -258,127 +261,14 @@ class ModelConfig:
 
     @classmethod
     def preset(cls, name: str, mode: Mode = "st2m") -> ModelConfig:
-        """The ``paper``, ``small`` or ``tiny`` sizes, for the paper's model or one of the baselines."""
+        """The ``paper``, ``small`` or ``tiny`` sizes (:mod:`seqmotion.presets`), for the paper's model
+        or one of the baselines."""
         if name not in PRESET_NAMES:
             raise InputError(f"unknown model preset {name!r}; choose one of {', '.join(PRESET_NAMES)}")
-        sizes = _PRESET_SIZES[name]
         if mode == "st2m":
             switches: dict[str, Any] = {}
         elif mode in get_args(Mode):
             switches = {"use_l2g": False, "use_transition_module": False, "lambda_trans": 0.0}
         else:
             raise InputError(f"mode must be one of {', '.join(get_args(Mode))}, got {mode!r}")
-        return cls(mode=mode, **sizes, **switches)
-
-    # JSON ----------------------------------------------------------------------------------
-
-    def to_dict(self) -> dict[str, Any]:
-        """All fields as plain JSON values."""
-        return dataclasses.asdict(self)
-
-    def to_json(self) -> str:
-        """The config as an indented JSON object (with its ``version``)."""
-        return json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n"
-
-    @classmethod
-    def from_dict(cls, data: Any) -> ModelConfig:
-        """Rebuild a config; unknown or missing fields and other versions raise CheckpointError."""
-        if not isinstance(data, dict):
-            raise CheckpointError(f"model config must be a JSON object, got {type(data).__name__}")
-        version = data.get("version")
-        if version != CONFIG_VERSION:
-            raise CheckpointError(
-                f"model config version {version!r} is not supported by this seqmotion (expected {CONFIG_VERSION}); "
-                "retrain or use the matching seqmotion release"
-            )
-        # Fields added after a version was released load with the value that reproduces the
-        # older models, so their checkpoints keep working without a version bump.
-        data = {**_ADDED_FIELD_DEFAULTS, **data}
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        missing = sorted(names - set(data))
-        if unknown:
-            raise CheckpointError(f"model config has unknown field(s): {', '.join(unknown)}")
-        if missing:
-            raise CheckpointError(f"model config is missing field(s): {', '.join(missing)}")
-        try:
-            return cls(**data)
-        except InputError as exc:
-            raise CheckpointError(f"invalid model config: {exc}") from exc
-
-    @classmethod
-    def from_json(cls, text: str) -> ModelConfig:
-        """Parse :meth:`to_json`'s output."""
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise CheckpointError(f"model config is not valid JSON: {exc}") from exc
-        return cls.from_dict(data)
-
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the JSON atomically."""
-        with atomic_write(path) as handle:
-            handle.write(self.to_json())
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> ModelConfig:
-        """Read a config written by :meth:`save`."""
-        return cls.from_json(read_text_file(path, CheckpointError, "model config"))
-
-
-_FIELD_TYPES: dict[str, Any] = typing.get_type_hints(ModelConfig)
-
-_ADDED_FIELD_DEFAULTS: dict[str, Any] = {"fusion_previous_words": False, "prior_ratio": 0.0,
-                                         "prior_path_scope": "all", "posterior_mirror_ratio": 0.0,
-                                         "time_to_arrival": "remaining", "flip_backward_words": False,
-                                         "first_query": "global", "attention_padding_mask": True,
-                                         "curriculum_min_stage_items": 1, "validation_latent": "prior"}
-
-
-def _check_field_types(config: ModelConfig) -> None:
-    # JSON from disk can carry "1024" or 1.0 where an int belongs; catch it here, by name.
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        expected = _FIELD_TYPES[f.name]
-        if typing.get_origin(expected) is Literal:
-            ok = isinstance(value, str)
-        elif expected is bool:
-            ok = isinstance(value, bool)
-        elif expected is int:
-            ok = isinstance(value, int) and not isinstance(value, bool)
-        elif expected is float:
-            ok = isinstance(value, int | float) and not isinstance(value, bool)
-            if ok:
-                object.__setattr__(config, f.name, float(value))
-        else:  # pragma: no cover - a new field type must be added above
-            raise TypeError(f"unhandled config field type {expected!r} for {f.name}")
-        if not ok:
-            raise InputError(f"model config field {f.name} must be {_type_name(expected)}, got {value!r}")
-
-
-def _type_name(expected: Any) -> str:
-    if typing.get_origin(expected) is Literal:
-        return "one of " + ", ".join(get_args(expected))
-    return expected.__name__
-
-
-_PRESET_SIZES: dict[str, dict[str, int]] = {
-    # The paper's / official code's sizes.
-    "paper": {
-        "ae_hidden_dim": 512, "code_dim": 512, "text_hidden_dim": 512, "att_dim": 512,
-        "hidden_dim": 1024, "latent_dim": 128, "trans_layers": 4, "trans_heads": 4,
-        "trans_ff_dim": 1024, "length_hidden_dim": 512,
-    },
-    # Trainable on two CPU cores in about 90 minutes on ~20 h of motion (the shipped default).
-    "small": {
-        "ae_hidden_dim": 256, "code_dim": 128, "text_hidden_dim": 128, "att_dim": 128,
-        "hidden_dim": 256, "latent_dim": 32, "trans_layers": 2, "trans_heads": 4,
-        "trans_ff_dim": 256, "length_hidden_dim": 128,
-    },
-    # For tests: builds and steps in milliseconds.
-    "tiny": {
-        "ae_hidden_dim": 16, "code_dim": 16, "text_hidden_dim": 8, "att_dim": 16,
-        "hidden_dim": 32, "latent_dim": 8, "trans_layers": 1, "trans_heads": 2,
-        "trans_ff_dim": 32, "length_hidden_dim": 16,
-    },
-}
+        return cls(mode=mode, **PRESETS[name].model, **switches)

@@ -39,8 +39,9 @@ from seqmotion.model.autoencoder import MotionAutoencoder
 from seqmotion.model.config import ModelConfig
 from seqmotion.model.fusion import FusionMemory, SemanticFusion
 from seqmotion.model.layers import length_mask, no_gradient_to
-from seqmotion.model.losses import GeneratorLosses, combine_losses, gaussian_kl, masked_smooth_l1, transition_loss
-from seqmotion.model.text import FrozenTextFeatureCache, GlobalTextProjection, LocalTextEncoder
+from seqmotion.model.losses import GeneratorLosses, generator_losses, loss_weights, transition_loss
+from seqmotion.model.text import GlobalTextProjection, LocalTextEncoder
+from seqmotion.model.text_cache import FrozenTextFeatureCache
 from seqmotion.model.transition import TransitionReasoner
 from seqmotion.model.vae import TemporalVAE
 from seqmotion.representation import Normalizer
@@ -66,6 +67,13 @@ def check_temperature(temperature: float) -> float:
         raise InputError(f"temperature must be in [0, {MAX_TEMPERATURE:g}] (1 samples as trained, 0 takes the "
                          f"prior's mean), got {temperature!r}")
     return value
+
+
+def next_gate_code(start: torch.Tensor, step: int, otherwise: torch.Tensor) -> torch.Tensor:
+    """The gate code the step after ``step`` reads (Eq. 4): the transition module's g^{t+1} while
+    t + 1 < K (``start`` is (B, K, C)), then ``otherwise`` (the code just generated, or in teacher
+    forcing the target's). Training and sampling rollouts share this one rule."""
+    return start[:, step + 1] if step + 1 < start.shape[1] else otherwise
 
 
 def join_texts(previous: str, current: str, tagged: bool = False) -> str:
@@ -381,7 +389,6 @@ class SequentialMotionGenerator(nn.Module):
                  posterior_target: torch.Tensor, num_snippets: torch.Tensor, teacher_forcing: bool,
                  use_prior: bool, prior_mean_only: bool) -> SegmentPrediction:
         batch, steps, _ = target.shape
-        num_start = start.shape[1]
         positions = self.vae.positional_terms(num_snippets, steps).to(target.dtype)
         noise = torch.randn(steps, batch, self.config.latent_dim, device=target.device, dtype=target.dtype)
         state = self.vae.initial_state(cond.global_feature, with_posterior=True)
@@ -395,12 +402,7 @@ class SequentialMotionGenerator(nn.Module):
             outputs.append(step)
             state = step.state
             query = state.query
-            if t + 1 < num_start:
-                gate = start[:, t + 1]
-            elif teacher_forcing:
-                gate = target[:, t]
-            else:
-                gate = step.code.detach()
+            gate = next_gate_code(start, t, target[:, t] if teacher_forcing else step.code.detach())
         codes = torch.stack([o.code for o in outputs], dim=1)
         return SegmentPrediction(
             codes=codes,
@@ -427,11 +429,9 @@ class SequentialMotionGenerator(nn.Module):
         def cat(name: str) -> torch.Tensor:
             return torch.cat([getattr(p, name) for p in predictions], dim=1)
 
-        code = masked_smooth_l1(cat("codes"), cat("target_codes"), code_valid)
-        motion = masked_smooth_l1(cat("motion"), target_motion, frame_valid)
-        kl = gaussian_kl(cat("mu_posterior"), cat("logvar_posterior"), cat("mu_prior"), cat("logvar_prior"),
-                         code_valid)
-        return combine_losses(code, motion, kl, transition, self.config)
+        return generator_losses(cat("codes"), cat("target_codes"), code_valid, cat("motion"), target_motion,
+                                frame_valid, (cat("mu_posterior"), cat("logvar_posterior")),
+                                (cat("mu_prior"), cat("logvar_prior")), transition, loss_weights(self.config))
 
     def _draw_teacher_forcing(self, override: bool | None) -> bool:
         if override is not None:
@@ -511,7 +511,6 @@ class SequentialMotionGenerator(nn.Module):
         prior_hidden = self.vae.prior.initial_hidden(cond.global_feature)
         generator_hidden = self.vae.generator.initial_hidden(cond.global_feature)
         query = self._first_query(cond.global_feature, generator_hidden)
-        num_start = start.shape[1]
         gate = start[:, 0]
         codes = []
         for t in range(steps):
@@ -521,7 +520,7 @@ class SequentialMotionGenerator(nn.Module):
             )
             codes.append(code)
             query = generator_hidden[-1]
-            gate = start[:, t + 1] if t + 1 < num_start else code
+            gate = next_gate_code(start, t, code)
         return torch.stack(codes, dim=1)
 
     def _first_query(self, global_feature: torch.Tensor, generator_hidden: tuple[torch.Tensor, ...]) -> torch.Tensor:

@@ -16,6 +16,7 @@ still divides by the padded size, so short samples weigh less, and its KL includ
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 
 import torch
 from torch import nn
@@ -62,9 +63,39 @@ class GeneratorLosses:
                 for f in dataclasses.fields(self)}
 
 
-def combine_losses(code: torch.Tensor, motion: torch.Tensor, kl: torch.Tensor, transition: torch.Tensor,
-                   config: ModelConfig) -> GeneratorLosses:
-    """Weighted sum of Eq. 6 with the config's λ weights."""
-    total = (config.lambda_code * code + config.lambda_motion * motion + config.lambda_kl * kl
-             + config.lambda_trans * transition)
-    return GeneratorLosses(total=total, code=code, motion=motion, kl=kl, transition=transition)
+LossWeights = Mapping[str, float]
+"""λ of each term of Eq. 6 by name: ``code``, ``motion``, ``kl``, ``transition``."""
+LOSS_TERMS: tuple[str, ...] = ("code", "motion", "kl", "transition")
+
+
+def loss_weights(config: ModelConfig) -> dict[str, float]:
+    """The config's λ of every term of Eq. 6, as the one mapping the total is weighted with."""
+    return {"code": config.lambda_code, "motion": config.lambda_motion, "kl": config.lambda_kl,
+            "transition": config.lambda_trans}
+
+
+def combine_losses(terms: Mapping[str, torch.Tensor], weights: LossWeights) -> GeneratorLosses:
+    """Eq. 6: the weighted sum of the terms (summed in :data:`LOSS_TERMS` order)."""
+    if set(terms) != set(LOSS_TERMS) or set(weights) != set(LOSS_TERMS):
+        raise ValueError(f"Eq. 6 has the terms {LOSS_TERMS}; got {sorted(terms)} weighted by {sorted(weights)}")
+    total = sum(weights[name] * terms[name] for name in LOSS_TERMS)
+    return GeneratorLosses(total=total, **{name: terms[name] for name in LOSS_TERMS})
+
+
+def generator_losses(codes: torch.Tensor, target_codes: torch.Tensor, code_valid: torch.Tensor,
+                     motion: torch.Tensor, target_motion: torch.Tensor, frame_valid: torch.Tensor,
+                     posterior: tuple[torch.Tensor, torch.Tensor], prior: tuple[torch.Tensor, torch.Tensor],
+                     transition: torch.Tensor, weights: LossWeights) -> GeneratorLosses:
+    """Every term of Eq. 6 from one rollout's outputs, and their weighted sum.
+
+    ``codes`` / ``target_codes`` (B, N, C) and the posterior's and prior's (μ, log σ²) per step are
+    masked by ``code_valid`` (B, N); ``motion`` / ``target_motion`` (B, T, D) by ``frame_valid``
+    (B, T); ``transition`` is Eq. 5 (:func:`transition_loss`, zero for a lone segment).
+    """
+    terms = {
+        "code": masked_smooth_l1(codes, target_codes, code_valid),
+        "motion": masked_smooth_l1(motion, target_motion, frame_valid),
+        "kl": gaussian_kl(*posterior, *prior, code_valid),
+        "transition": transition,
+    }
+    return combine_losses(terms, weights)

@@ -39,14 +39,14 @@ from typing import Any, Literal
 import numpy as np
 import torch
 
-from seqmotion import pretrained
 from seqmotion.errors import CheckpointError, InputError
 from seqmotion.fileio import atomic_write, load_npy, read_text_file
 from seqmotion.model.config import ModelConfig
 from seqmotion.model.generator import SequentialMotionGenerator
 from seqmotion.model.layers import sinusoidal_table
+from seqmotion.modelio import pretrained
+from seqmotion.modelio.checkpoint import file_sha256, read_torch_checkpoint, save_weights
 from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import file_sha256, read_torch_checkpoint, save_weights
 
 log = logging.getLogger(__name__)
 

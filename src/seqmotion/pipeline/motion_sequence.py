@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -183,3 +183,36 @@ class MotionSequence:
         for target in paths:
             check_output_location(target, "file")
         return render_motion(self.joints, paths, spans=self.spans, fps=self.fps, size=size or DEFAULT_SIZE)
+
+
+@dataclasses.dataclass(frozen=True)
+class GenerationOutput:
+    """What one call of the pipeline returns: every sample of the request, and how it was made.
+
+    ``motions`` holds one :class:`MotionSequence` per sample, in sample order (one unless
+    ``num_samples > 1``): ``pipe(texts).motions[0]``. ``seed`` is the seed that was used (drawn
+    when the options left it None), so ``options.replace(seed=output.seed)`` reproduces it;
+    ``warnings`` are the script's warnings (unknown texts, frame-count-like durations), the same
+    for every sample.
+    """
+
+    motions: tuple[MotionSequence, ...]
+    seed: int
+    warnings: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.motions:
+            raise InputError("a generation output holds at least one motion")
+
+    def __len__(self) -> int:
+        return len(self.motions)
+
+    def __iter__(self) -> Iterator[MotionSequence]:
+        return iter(self.motions)
+
+    def __getitem__(self, index: int) -> MotionSequence:
+        return self.motions[index]
+
+    def __repr__(self) -> str:
+        return (f"GenerationOutput({len(self.motions)} motion(s), {self.motions[0].num_frames} frames, "
+                f"seed={self.seed}, {len(self.warnings)} warning(s))")

@@ -1,6 +1,6 @@
 """Streaming generation: feed texts one at a time, get each new piece of motion as it is made.
 
-    session = pipe.session(seed=0)
+    session = pipe.session(GenerationOptions(seed=0))
     first = session.say("a person walks forward", seconds=4)   # frames [0, 76)
     second = session.say("he sits down on a chair", seconds=3)  # frames [76, 136), continuing
     whole = session.motion                                      # all 140 frames so far
@@ -10,7 +10,7 @@ previous one has played. Each :meth:`GenerationSession.say` continues from every
 before: the model sees the previous text and the previous segment's codes, and the new joints
 carry on from the previous root position and heading (they are not re-centred). The session
 drives the same engine as the one-shot call with the same random streams, so saying texts one
-by one gives the motion ``pipe(texts, durations, seed)`` gives (features bit for bit, joints to
+by one gives the motion ``pipe(texts, durations, options)`` gives (features bit for bit, joints to
 float rounding). The last 4 frames said are held back until the next text, because joint
 decoding revises them (see :class:`GenerationSession`).
 """
@@ -25,14 +25,15 @@ import numpy as np
 from seqmotion.errors import InputError
 from seqmotion.pipeline.foot_lock import FootLockState, lock_feet
 from seqmotion.pipeline.motion_sequence import MotionSequence
-from seqmotion.pipeline.pipeline import DEFAULT_TEMPERATURE
+from seqmotion.pipeline.options import GenerationOptions
 from seqmotion.pipeline.script import ScriptItem, plan_segments
 from seqmotion.representation import features_to_joints
 from seqmotion.rotations import qinv, qrot
 from seqmotion.timeline import SegmentSpan
 
 if TYPE_CHECKING:
-    from seqmotion.pipeline.pipeline import GenerationStream, SequentialMotionPipeline
+    from seqmotion.pipeline.pipeline import SequentialMotionPipeline
+    from seqmotion.pipeline.stream import GenerationStream
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,9 +71,9 @@ class RootState:
 
 
 class GenerationSession:
-    """A streaming session over one motion (one sample); make it with ``pipe.session(seed)``.
+    """A streaming session over one motion (one sample); make it with ``pipe.session(options)``.
 
-    With joint decoding (the default) the last :data:`~seqmotion.pipeline.pipeline.PROVISIONAL_FRAMES`
+    With joint decoding (the default) the last :data:`~seqmotion.pipeline.stream.PROVISIONAL_FRAMES`
     frames (0.2 s) of what has been said are held back: they depend on the next text's first
     codes, so :meth:`say` returns them with the next text's motion (its first span then belongs
     to the previous text). :attr:`motion` and :meth:`pending` include them as they stand.
@@ -81,19 +82,19 @@ class GenerationSession:
     the one-shot call); memory grows with the motion kept for :attr:`motion`.
     """
 
-    def __init__(self, pipeline: SequentialMotionPipeline, seed: int | None = 0, slerp: bool = False,
-                 joint_decoding: bool = True, temperature: float = DEFAULT_TEMPERATURE,
-                 resolve_references: bool = True) -> None:
+    def __init__(self, pipeline: SequentialMotionPipeline, options: GenerationOptions) -> None:
+        options = GenerationOptions.of(options)
+        if options.num_samples != 1:
+            raise InputError(f"a session generates one motion; got num_samples={options.num_samples}")
         self.pipeline = pipeline
-        self.slerp = bool(slerp)
-        self.joint_decoding = bool(joint_decoding)
-        self.resolve_references = bool(resolve_references)
-        self._stream: GenerationStream = pipeline.stream(batch=1, seed=seed, slerp=slerp, joint_decoding=joint_decoding,
-                                                         temperature=temperature,
-                                                         resolve_references=resolve_references)
-        self.temperature = self._stream.temperature
-        self.seed = self._stream.seed  # resolved: a None seed is drawn once and kept across reset()
+        # A None seed is drawn once here and kept across reset().
+        self.options = options.with_seed()
+        self._stream: GenerationStream = pipeline.stream(self.options)
         self._clear()
+
+    @property
+    def seed(self) -> int:
+        return self.options.seed
 
     def _clear(self) -> None:
         self._pieces: list[MotionSequence] = []
@@ -115,7 +116,8 @@ class GenerationSession:
 
     @property
     def model_texts(self) -> tuple[str, ...]:
-        """What the model read for each text: the same, or a side reference resolved (see ``resolve_references``)."""
+        """What the model read for each text: the same, or a side reference resolved
+        (``GenerationOptions.resolve_references``)."""
         return tuple(self._stream.model_texts)
 
     def say(self, text: str, seconds: float | None = None) -> MotionSequence:
@@ -175,7 +177,7 @@ class GenerationSession:
         return MotionSequence(
             features=features, joints=joints, spans=_clip(self._spans, start_frame, end_frame),
             chunks=_clip(self._chunks, start_frame, end_frame), fps=self.pipeline.fps, seed=self.seed,
-            start_frame=start_frame, temperature=self.temperature,
+            start_frame=start_frame, temperature=self.options.temperature,
         )
 
     @property
@@ -189,20 +191,16 @@ class GenerationSession:
             features=np.concatenate([p.features for p in pieces]),
             joints=np.concatenate([p.joints for p in pieces]),
             spans=tuple(self._spans), chunks=tuple(self._chunks), fps=self.pipeline.fps, seed=self.seed,
-            temperature=self.temperature, warnings=tuple(self._warnings),
+            temperature=self.options.temperature, warnings=tuple(self._warnings),
         )
 
     def reset(self) -> None:
         """Forget everything said; the next ``say`` starts a new motion with the same seed."""
-        self._stream = self.pipeline.stream(batch=1, seed=self.seed, slerp=self.slerp,
-                                            joint_decoding=self.joint_decoding, temperature=self.temperature,
-                                            resolve_references=self.resolve_references)
+        self._stream = self.pipeline.stream(self.options)
         self._clear()
 
     def __repr__(self) -> str:
-        return (f"GenerationSession(seed={self.seed}, slerp={self.slerp}, joint_decoding={self.joint_decoding}, "
-                f"temperature={self.temperature:g}, resolve_references={self.resolve_references}, "
-                f"{len(self._spans)} text(s), {self.num_frames} frames returned)")
+        return f"GenerationSession({self.options}, {len(self._spans)} text(s), {self.num_frames} frames returned)"
 
 
 def _clip(spans: list[SegmentSpan], start: int, end: int) -> tuple[SegmentSpan, ...]:

@@ -67,6 +67,7 @@ from seqmotion.data import (
     write_sequential_sample,
     write_split,
 )
+from seqmotion.data.labels import FAMILIES, BodyState, Category, Reference, SegmentLabel
 from seqmotion.data.sequential import (
     DEFAULT_MOTION_DIR,
     IN_PROGRESS_FILE,
@@ -89,7 +90,6 @@ from seqmotion.representation.normalization import MIN_STD
 from seqmotion.skeleton import FPS
 from seqmotion.synth.animation import animate_sequence, sample_style
 from seqmotion.synth.grammar import Description, describe, test_only_template_ids, vocabulary_size
-from seqmotion.synth.labels import FAMILIES, BodyState, Category, Reference, SegmentLabel
 from seqmotion.synth.plausibility import PlausibilityTotals, SequencePlausibility, measure_sequence
 from seqmotion.synth.script import DEFAULT_SCRIPT, ScriptConfig, sample_num_segments, sample_sequence
 

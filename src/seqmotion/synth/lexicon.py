@@ -6,9 +6,9 @@ so the ``word/POS`` tokens are exact by construction. The tags follow what spaCy
 the released HumanML3D texts: possessive pronouns are DET ("his/DET"), verb particles are ADP
 ("stand/VERB up/ADP"), "then" and "around" are ADV, "someone" is PRON.
 
-The module holds the words (and how to look them up and spell numbers); ``grammar.py`` turns
+The module holds the words (and how to look them up and spell numbers); :mod:`seqmotion.synth.grammar` turns
 them into sentences. Phrase tables are plain
-strings in the grammar's template notation (see ``grammar.py``): a bare word is looked up in
+strings in the grammar's template notation (see :mod:`seqmotion.synth.grammar.notation`): a bare word is looked up in
 :data:`LEXICON`, ``word/POS`` picks one tag of a word that has several, ``<lemma:form>`` is a
 fixed verb form, ``{poss}``/``{obj}``/``{refl}``/``{pro}`` are the subject's pronouns.
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator, Mapping, Sequence
 
-from seqmotion.synth.labels import BodyState, Direction, Speed
+from seqmotion.data.labels import BodyState, Direction, Speed
 
 # The 17 Universal POS tags (spaCy's ``token.pos_`` values, less SPACE).
 UPOS = frozenset({"ADJ", "ADP", "ADV", "AUX", "CCONJ", "DET", "INTJ", "NOUN", "NUM", "PART", "PRON", "PROPN",

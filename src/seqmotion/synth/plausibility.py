@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from seqmotion import skeleton as sk
-from seqmotion.synth.labels import BodyState, Category, SegmentLabel
+from seqmotion.data.labels import BodyState, Category, SegmentLabel
 
 FOOT_JOINTS = sk.LEFT_FOOT_JOINTS + sk.RIGHT_FOOT_JOINTS  # ankles and toes
 BELOW_FLOOR_TOLERANCE_M = 0.01

@@ -1,6 +1,6 @@
 """Script logic of the built-in corpus: which actions a sequence shows, in which body state.
 
-A sequence is a list of :class:`~seqmotion.synth.labels.SegmentLabel` s. The script tracks the
+A sequence is a list of :class:`~seqmotion.data.labels.SegmentLabel` s. The script tracks the
 body state across segments and makes the correct next motion depend on the context, as in
 the paper's motivating example:
 
@@ -22,8 +22,7 @@ import dataclasses
 
 import numpy as np
 
-from seqmotion.errors import InputError
-from seqmotion.synth.labels import (
+from seqmotion.data.labels import (
     FAMILIES,
     BodyState,
     Category,
@@ -34,6 +33,7 @@ from seqmotion.synth.labels import (
     Side,
     Speed,
 )
+from seqmotion.errors import InputError
 
 MIN_SEGMENTS = 2
 MAX_SEGMENTS = 5

@@ -1,1 +1,1 @@
-"""Training: run folders, checkpoints, logging, distributed setup and the three trainers."""
+"""Training: the shared loop, the run folder, logging, distributed setup and one trainer per stage."""

@@ -17,33 +17,25 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from seqmotion.errors import DataFormatError
-from seqmotion.fileio import check_output_location
-from seqmotion.model import ModelConfig, MotionAutoencoder, autoencoder_loss
-from seqmotion.pretrained import AUTOENCODER_FILE
-from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import save_weights
-from seqmotion.training.config import AutoencoderTrainConfig
-from seqmotion.training.datasets import (
+from seqmotion.data.folders import (
     DataFormat,
-    MotionStore,
-    MotionWindowDataset,
     check_extra_data,
     check_split,
-    collate_windows,
     detect_data_format,
     load_training_split,
     training_normalizer,
 )
-from seqmotion.training.distributed import Runtime
-from seqmotion.training.loop import (
-    EpochStage,
-    StageResult,
-    folder_normalizer,
-    prepare_model_folder,
-    run_epoch_stage,
-    single_process_runtime,
-)
+from seqmotion.errors import DataFormatError
+from seqmotion.fileio import check_output_location
+from seqmotion.model import ModelConfig, MotionAutoencoder, autoencoder_loss
+from seqmotion.modelio.checkpoint import save_weights
+from seqmotion.modelio.pretrained import AUTOENCODER_FILE
+from seqmotion.representation import Normalizer
+from seqmotion.training.config import AutoencoderTrainConfig
+from seqmotion.training.datasets import MotionStore, MotionWindowDataset, collate_windows
+from seqmotion.training.distributed import Runtime, single_process_runtime
+from seqmotion.training.loop import EpochStage, run_epoch_stage
+from seqmotion.training.run_folder import StageResult, folder_normalizer, prepare_model_folder
 
 log = logging.getLogger(__name__)
 

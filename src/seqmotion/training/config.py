@@ -1,27 +1,30 @@
-"""How each training stage runs: optimiser settings, budget, logging; presets beside the model's.
+"""How each training stage runs (optimiser settings, budget, logging), and segmented training's schedule.
 
-One small frozen dataclass per stage, saved as JSON in ``train_<stage>.json`` beside the
-weights. The ``paper`` presets are the official recipes; ``small`` fits the
-stages of the shipped default into about 100 minutes on two CPU cores on the built-in corpus
-(measured, see the preset's comment); ``tiny`` runs in seconds for tests. The ``decoder``
-stage is ours (:mod:`seqmotion.training.decoder_trainer`), so no preset of it is official.
+One small frozen dataclass per stage, saved as JSON in ``train_<stage>.json`` beside the weights
+(:class:`~seqmotion.configs.VersionedConfig`; the record also names its ``stage``). The presets'
+values live in :mod:`seqmotion.presets`: ``paper`` holds the official recipes, ``small`` fits the
+stages of the shipped default into a CPU budget on the built-in corpus, ``tiny`` runs in seconds
+for tests. The ``decoder`` stage is ours (:mod:`seqmotion.training.decoder_trainer`), so no preset
+of it is official.
 
-The length curriculum's rule (start length, sub-epoch limit, patience, rise tolerance, on/off)
-belongs to the model config (:class:`~seqmotion.model.ModelConfig`), which records which
-variant a checkpoint is. Two knobs here only bound wall time, and are off (None / 1) in the
-``paper`` preset: how many snippets the limit grows by per stage, and a cap on sub-epochs per
-stage or batches per sub-epoch.
+Segmented training (paper §3.4) has one schedule, :class:`CurriculumConfig`, built only by
+:func:`curriculum_config`. Its rule (start length, sub-epoch limit, patience, rise tolerance,
+on/off, smallest stage) belongs to the model config (:class:`~seqmotion.model.ModelConfig`),
+which records which variant a checkpoint is. The generator's training config only bounds wall
+time, and is off (1 / None) in the ``paper`` preset: how many snippets the limit grows by per
+stage, a cap on sub-epochs per stage (and on the last stage's), and a cap on batches per sub-epoch.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
-import typing
+from types import MappingProxyType
 from typing import Any, Literal, get_args
 
+from seqmotion.configs import VersionedConfig
 from seqmotion.errors import CheckpointError, InputError
-from seqmotion.model.config import PRESET_NAMES, ModelConfig
+from seqmotion.model.config import ModelConfig
+from seqmotion.presets import PRESET_NAMES, PRESETS
 
 Stage = Literal["autoencoder", "generator", "decoder", "length", "evaluator"]
 STAGES: tuple[Stage, ...] = get_args(Stage)
@@ -29,7 +32,7 @@ TRAIN_CONFIG_VERSION = 1
 
 
 @dataclasses.dataclass(frozen=True)
-class StageTrainConfig:
+class StageTrainConfig(VersionedConfig):
     """Settings every stage shares.
 
     ``epochs`` is the number of passes over the data (for the generator: a cap on the total
@@ -38,6 +41,9 @@ class StageTrainConfig:
     ends); ``val_max_batches`` bounds each validation. ``workers`` are data-loading processes
     (0: load in the training process). ``device`` is ``auto``, ``cpu`` or ``cuda[:i]``.
     """
+
+    config_label = "training config"
+    config_version = TRAIN_CONFIG_VERSION
 
     lr: float = 1e-4
     batch_size: int = 32
@@ -53,12 +59,7 @@ class StageTrainConfig:
     val_max_batches: int | None = None
     progress: bool = True
 
-    def __post_init__(self) -> None:
-        _check_fields(self)
-        for f in dataclasses.fields(self):  # the subclasses' floats too (decoder_lr_scale, margin, ...)
-            value = getattr(self, f.name)
-            if isinstance(value, float) and not math.isfinite(value):
-                raise InputError(f"{f.name} must be a finite number, got {value}")
+    def validate(self) -> None:
         if self.batch_size < 1:
             raise InputError(f"batch_size must be >= 1, got {self.batch_size}")
         if self.lr <= 0:
@@ -82,44 +83,29 @@ class StageTrainConfig:
     def stage(self) -> Stage:
         return _STAGE_OF_CLASS[type(self)]
 
-    def to_dict(self) -> dict[str, Any]:
-        """All fields plus ``stage`` and ``version``, as plain JSON values."""
-        return {"version": TRAIN_CONFIG_VERSION, "stage": self.stage, **dataclasses.asdict(self)}
+    def _record_tags(self) -> dict[str, Any]:
+        return {"stage": self.stage}
 
     @classmethod
-    def from_dict(cls, data: Any) -> StageTrainConfig:
+    def from_dict(cls, data: Any) -> StageTrainConfig:  # type: ignore[override]
         """Rebuild the config of the stage ``data["stage"]`` names; bad content raises CheckpointError."""
-        if not isinstance(data, dict):
-            raise CheckpointError("a training config must be a JSON object")
-        if data.get("version") != TRAIN_CONFIG_VERSION:
-            raise CheckpointError(f"training config version {data.get('version')!r} is not supported")
-        stage = data.get("stage")
+        record = cls._checked_record(data)
+        stage = record.get("stage")
         if stage not in STAGES:
             raise CheckpointError(f"training config has an unknown stage {stage!r}")
-        target = _CLASS_OF_STAGE[stage]
-        fields = {k: v for k, v in data.items() if k not in ("version", "stage")}
-        # Fields added after the version was released take the value older runs trained with.
-        fields = {**_ADDED_FIELD_DEFAULTS.get(stage, {}), **fields}
-        names = {f.name for f in dataclasses.fields(target)}
-        if set(fields) != names:
-            raise CheckpointError(
-                f"training config fields do not match stage {stage!r}: "
-                f"unknown {sorted(set(fields) - names)}, missing {sorted(names - set(fields))}"
-            )
-        try:
-            return target(**fields)
-        except InputError as exc:
-            raise CheckpointError(f"invalid training config: {exc}") from exc
+        return _CLASS_OF_STAGE[stage]._from_fields({k: v for k, v in record.items() if k != "stage"})
 
 
 @dataclasses.dataclass(frozen=True)
 class AutoencoderTrainConfig(StageTrainConfig):
     """Stage 1, T2M's ``Decomp_SP001_SM001_H512``: windows of ``window`` frames, Adam, no clipping."""
 
+    config_label = "autoencoder training config"
+
     window: int = 24
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def validate(self) -> None:
+        super().validate()
         if self.window < 4 or self.window % 4:
             raise InputError(f"window must be a positive multiple of 4 frames, got {self.window}")
 
@@ -128,6 +114,7 @@ class AutoencoderTrainConfig(StageTrainConfig):
 class GeneratorTrainConfig(StageTrainConfig):
     """Stage 2, ST2M's generator: pairs, decoder at ``lr × decoder_lr_scale``, segmented training.
 
+    The segmented-training caps, merged with the model config's rule by :func:`curriculum_config`:
     ``curriculum_step``: snippets the length limit grows by per stage (ST2M: 1; the last stage
     is always the full 49). ``max_sub_epochs``: cap on sub-epochs per stage, None = the model
     config's ``curriculum_max_sub_epochs``. ``final_stage_sub_epochs``: the same cap for the last,
@@ -136,6 +123,10 @@ class GeneratorTrainConfig(StageTrainConfig):
     the stage's subset. ``other_side_repeats``: how many times each training pair whose second
     text means "the other side" of the first is listed (built-in corpus labels; 1 = as is).
     """
+
+    config_label = "generator training config"
+    # Added after version 1 was released; these values reproduce the runs written before.
+    added_field_defaults = MappingProxyType({"final_stage_sub_epochs": None, "other_side_repeats": 1})
 
     lr: float = 2e-4
     decoder_lr_scale: float = 0.1
@@ -147,8 +138,8 @@ class GeneratorTrainConfig(StageTrainConfig):
     sub_epoch_steps: int | None = None
     other_side_repeats: int = 1
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def validate(self) -> None:
+        super().validate()
         if self.decoder_lr_scale < 0:
             raise InputError(f"decoder_lr_scale must be >= 0, got {self.decoder_lr_scale}")
         if self.curriculum_step < 1:
@@ -172,6 +163,10 @@ class DecoderTrainConfig(StageTrainConfig):
     ``lambda_velocity``.
     """
 
+    config_label = "decoder training config"
+    # Added after version 1 was released; these values reproduce the runs written before.
+    added_field_defaults = MappingProxyType({"generated_weight": 0.0, "pair_batch_size": 32})
+
     lr: float = 1e-4
     batch_size: int = 64
     epochs: int | None = None
@@ -180,8 +175,8 @@ class DecoderTrainConfig(StageTrainConfig):
     generated_weight: float = 0.0
     pair_batch_size: int = 32
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def validate(self) -> None:
+        super().validate()
         if self.window < 4 or self.window % 4:
             raise InputError(f"window must be a positive multiple of 4 frames, got {self.window}")
         for name in ("lambda_velocity", "generated_weight"):
@@ -196,6 +191,8 @@ class DecoderTrainConfig(StageTrainConfig):
 class LengthTrainConfig(StageTrainConfig):
     """Stage 3, T2M's ``length_est_bigru``: cross-entropy on the snippet count, clip 0.5."""
 
+    config_label = "length training config"
+
     batch_size: int = 64
     grad_clip: float | None = 0.5
 
@@ -205,15 +202,17 @@ class EvaluatorTrainConfig(StageTrainConfig):
     """The text-motion matching evaluator (T2M's ``text_mot_match``): contrastive, margin 10, batch 32.
 
     ``reproduce_zero_shift`` restores T2M's negative sampling, whose shift can be 0 (see
-    :mod:`seqmotion.training.evaluator_trainer`).
+    :mod:`seqmotion.evaluation.evaluator_trainer`).
     """
+
+    config_label = "evaluator training config"
 
     batch_size: int = 32
     margin: float = 10.0
     reproduce_zero_shift: bool = False
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def validate(self) -> None:
+        super().validate()
         if self.batch_size < 2:
             raise InputError(f"contrastive training needs batch_size >= 2, got {self.batch_size}")
         if not self.margin > 0:
@@ -228,19 +227,78 @@ _CLASS_OF_STAGE: dict[str, type[StageTrainConfig]] = {
     "evaluator": EvaluatorTrainConfig,
 }
 _STAGE_OF_CLASS = {cls: stage for stage, cls in _CLASS_OF_STAGE.items()}
-_ADDED_FIELD_DEFAULTS: dict[str, dict[str, Any]] = {
-    "generator": {"final_stage_sub_epochs": None, "other_side_repeats": 1},
-    "decoder": {"generated_weight": 0.0, "pair_batch_size": 32},
-}
 
 
 def train_preset(stage: str, name: str) -> StageTrainConfig:
-    """The ``paper``, ``small`` or ``tiny`` training settings of ``stage``."""
+    """The ``paper``, ``small`` or ``tiny`` training settings of ``stage`` (:mod:`seqmotion.presets`)."""
     if stage not in STAGES:
         raise InputError(f"unknown training stage {stage!r}; choose one of {', '.join(STAGES)}")
     if name not in PRESET_NAMES:
         raise InputError(f"unknown preset {name!r}; choose one of {', '.join(PRESET_NAMES)}")
-    return _CLASS_OF_STAGE[stage](**_TRAIN_PRESETS[name][stage])
+    return _CLASS_OF_STAGE[stage](**PRESETS[name].training[stage])
+
+
+# Segmented training ------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class CurriculumConfig:
+    """Segmented training (paper §3.4) as the generator stage runs it; build it with :func:`curriculum_config`.
+
+    ``stages``: the snippet limit of each stage, ascending, the last one the full length. A stage
+    runs sub-epochs until one of ST2M's rules ends it: ``max_sub_epochs`` sub-epochs (the last
+    stage: ``final_stage_sub_epochs``, None = the same), ``patience`` sub-epochs in a row without a
+    new minimum of the validation loss, or a validation loss ``rise_tolerance`` or more above the
+    stage's minimum. A stage with fewer than ``min_stage_items`` training or validation pairs is
+    skipped. ``sub_epoch_steps`` caps the batches of one sub-epoch (None: a full pass over the
+    stage's pairs).
+    """
+
+    stages: tuple[int, ...]
+    max_sub_epochs: int
+    patience: int
+    rise_tolerance: float
+    final_stage_sub_epochs: int | None = None
+    min_stage_items: int = 1
+    sub_epoch_steps: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.stages or any(b <= a for a, b in zip(self.stages, self.stages[1:], strict=False)):
+            raise InputError(f"curriculum stages must be a non-empty ascending sequence, got {self.stages}")
+        for name in ("max_sub_epochs", "patience", "final_stage_sub_epochs", "min_stage_items", "sub_epoch_steps"):
+            value = getattr(self, name)
+            if value is not None and value < 1:
+                raise InputError(f"curriculum {name} must be >= 1, got {value}")
+        if not self.rise_tolerance >= 0:
+            raise InputError(f"curriculum rise_tolerance must be >= 0, got {self.rise_tolerance}")
+
+    def sub_epoch_cap(self, stage_index: int) -> int:
+        """Most sub-epochs stage ``stage_index`` may run."""
+        if stage_index == len(self.stages) - 1 and self.final_stage_sub_epochs is not None:
+            return self.final_stage_sub_epochs
+        return self.max_sub_epochs
+
+
+def curriculum_config(model_config: ModelConfig, train_config: GeneratorTrainConfig) -> CurriculumConfig:
+    """The one place the model config's curriculum rule meets the training preset's wall-time caps.
+
+    The model config decides the variant (stages on or off, start length, patience, rise
+    tolerance, smallest stage); the training config may only make stages shorter: its
+    ``max_sub_epochs`` and ``final_stage_sub_epochs`` never exceed the model's
+    ``curriculum_max_sub_epochs``.
+    """
+    limit = model_config.curriculum_max_sub_epochs
+    per_stage = limit if train_config.max_sub_epochs is None else min(limit, train_config.max_sub_epochs)
+    final = train_config.final_stage_sub_epochs
+    return CurriculumConfig(
+        stages=curriculum_stages(model_config, train_config.curriculum_step),
+        max_sub_epochs=per_stage,
+        patience=model_config.curriculum_patience,
+        rise_tolerance=model_config.curriculum_rise_tolerance,
+        final_stage_sub_epochs=None if final is None else min(final, limit),
+        min_stage_items=model_config.curriculum_min_stage_items,
+        sub_epoch_steps=train_config.sub_epoch_steps,
+    )
 
 
 def curriculum_stages(model_config: ModelConfig, step: int = 1) -> tuple[int, ...]:
@@ -253,85 +311,3 @@ def curriculum_stages(model_config: ModelConfig, step: int = 1) -> tuple[int, ..
         return (end,)
     stages = list(range(model_config.curriculum_start_snippets, end, step))
     return (*stages, end)
-
-
-_TRAIN_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    # The official recipes.
-    "paper": {
-        "autoencoder": {"lr": 1e-4, "batch_size": 128, "epochs": 270, "window": 24, "checkpoint_every": 2000},
-        "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "checkpoint_every": 1000},
-        # Not in the paper (the official code stops after the generator): twice "small"'s budget.
-        "decoder": {"lr": 1e-4, "batch_size": 128, "epochs": None, "max_steps": 3000, "window": 48,
-                    "generated_weight": 1.0, "pair_batch_size": 32, "val_max_batches": 20, "log_every": 100,
-                    "checkpoint_every": 500},
-        "length": {"lr": 1e-4, "batch_size": 64, "epochs": 300, "grad_clip": 0.5, "checkpoint_every": 2000},
-        "evaluator": {"lr": 1e-4, "batch_size": 32, "epochs": 300, "checkpoint_every": 2000},
-    },
-    # About 100 minutes for all four stages on 2 CPU cores and the built-in corpus, measured on
-    # its 17,000 segments (docs/training.md): autoencoder 15,000 steps at ~0.05-0.09 s (21 min;
-    # 1,000 steps left the feet jittering, 5,000 still doubled the reconstruction error);
-    # generator 11 curriculum stages (10, 14, ..., 46, 49 snippets) of at most 4 sub-epochs of at
-    # most 130 steps at 0.5-1 s (67 min; a longer last stage, final_stage_sub_epochs=10, measured
-    # no better: docs/training.md); decoder 1,500 steps at ~0.44 s (11 min; the generated-code term
-    # is most of it, and wins back FID: 0.53 against 0.66 without it); length 20 epochs of ~210
-    # steps at ~0.03 s (2 min).
-    # lr is raised over the paper's where the budget is steps, not epochs.
-    "small": {
-        "autoencoder": {"lr": 3e-4, "batch_size": 128, "epochs": None, "max_steps": 15000, "window": 24,
-                        "val_max_batches": 20, "log_every": 100, "checkpoint_every": 1000},
-        "generator": {"lr": 2e-4, "batch_size": 32, "epochs": None, "grad_clip": 0.5, "curriculum_step": 4,
-                      "max_sub_epochs": 4, "sub_epoch_steps": 130, "val_max_batches": 6, "log_every": 50,
-                      "checkpoint_every": 200},
-        "decoder": {"lr": 1e-4, "batch_size": 64, "epochs": None, "max_steps": 1500, "window": 48,
-                    "generated_weight": 1.0, "pair_batch_size": 32, "val_max_batches": 10, "log_every": 100,
-                    "checkpoint_every": 250},
-        "length": {"lr": 1e-3, "batch_size": 64, "epochs": 20, "grad_clip": 0.5, "val_max_batches": 20,
-                   "log_every": 100, "checkpoint_every": 1000},
-        "evaluator": {"lr": 3e-4, "batch_size": 32, "epochs": 8, "val_max_batches": 20, "log_every": 50,
-                      "checkpoint_every": 500},
-    },
-    # Seconds, for tests.
-    "tiny": {
-        "autoencoder": {"lr": 1e-3, "batch_size": 8, "epochs": 1, "max_steps": 20, "window": 8, "log_every": 5,
-                        "checkpoint_every": 10, "progress": False},
-        "generator": {"lr": 1e-3, "batch_size": 4, "epochs": 6, "grad_clip": 0.5, "curriculum_step": 8,
-                      "max_sub_epochs": 2, "sub_epoch_steps": 3, "val_max_batches": 2, "log_every": 2,
-                      "checkpoint_every": 4, "progress": False},
-        "decoder": {"lr": 1e-3, "batch_size": 4, "epochs": None, "max_steps": 6, "window": 8,
-                    "generated_weight": 1.0, "pair_batch_size": 2, "log_every": 2, "checkpoint_every": 3,
-                    "progress": False},
-        "length": {"lr": 1e-3, "batch_size": 8, "epochs": 2, "grad_clip": 0.5, "log_every": 2,
-                   "checkpoint_every": 4, "progress": False},
-        "evaluator": {"lr": 1e-3, "batch_size": 4, "epochs": 2, "log_every": 2, "checkpoint_every": 4,
-                      "progress": False},
-    },
-}
-
-
-_FIELD_TYPES: dict[type, dict[str, Any]] = {}
-
-
-def _check_fields(config: StageTrainConfig) -> None:
-    # JSON from disk (or a careless caller) can carry "32" or 1.5 where an int belongs.
-    hints = _FIELD_TYPES.setdefault(type(config), typing.get_type_hints(type(config)))
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        expected = hints[f.name]
-        allowed = get_args(expected) if typing.get_origin(expected) in (typing.Union, _UNION_TYPE) else (expected,)
-        if value is None and type(None) in allowed:
-            continue
-        if bool in allowed:
-            ok = isinstance(value, bool)
-        elif int in allowed:
-            ok = isinstance(value, int) and not isinstance(value, bool)
-        elif float in allowed:
-            ok = isinstance(value, int | float) and not isinstance(value, bool)
-            if ok:
-                object.__setattr__(config, f.name, float(value))
-        else:
-            ok = isinstance(value, str)
-        if not ok:
-            raise InputError(f"training config field {f.name} must be {expected}, got {value!r}")
-
-
-_UNION_TYPE = type(int | None)

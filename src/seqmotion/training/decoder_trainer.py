@@ -3,9 +3,9 @@
 The generator stage fine-tunes the decoder on its own generated codes with a per-frame (smooth) L1
 loss. Nothing in that loss asks consecutive frames to agree, and a decoded pose that should
 hold still flickers slightly from frame to frame. At a text boundary the corpus's real motions
-come to rest, so that flicker decides the paper's transition fluency: the shipped generator's
-decoder, given the codes of *real* test motions, scored 1.9x the real motions' fluency, the
-same as the generated motions (docs/training.md). No generator training could get below that.
+come to rest, so that flicker decides the paper's transition fluency: decoding the codes of
+*real* test motions already costs about as much fluency as the generated motions have
+(docs/training.md), a floor that no generator training can get below.
 
 This stage retrains only the decoder, on real motion:
 
@@ -42,10 +42,12 @@ import torch
 from torch import nn
 from torch.utils.data import Dataset
 
+from seqmotion.data.folders import SplitData, check_extra_data, check_split, detect_data_format, load_training_split
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
 from seqmotion.fileio import check_output_location
 from seqmotion.model import FrozenTextFeatureCache, ModelConfig, SequentialMotionGenerator, decoder_refinement_loss
-from seqmotion.pretrained import (
+from seqmotion.modelio.checkpoint import file_sha256, load_metadata, load_weights, save_weights
+from seqmotion.modelio.pretrained import (
     DECODER_FILE,
     GENERATOR_FILE,
     NORMALIZER_FILE,
@@ -53,31 +55,12 @@ from seqmotion.pretrained import (
     load_normalizer,
 )
 from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import file_sha256, load_metadata, load_weights, save_weights
 from seqmotion.training.config import DecoderTrainConfig
-from seqmotion.training.datasets import (
-    MotionStore,
-    MotionWindowDataset,
-    PairBatch,
-    SplitData,
-    check_extra_data,
-    check_split,
-    collate_windows,
-    detect_data_format,
-    load_training_split,
-)
-from seqmotion.training.distributed import Runtime
+from seqmotion.training.datasets import MotionStore, MotionWindowDataset, PairBatch, collate_windows
+from seqmotion.training.distributed import Runtime, barrier, single_process_runtime
 from seqmotion.training.generator_trainer import generator_pairs, text_feature_requests
-from seqmotion.training.loop import (
-    STATE_DIR,
-    EpochStage,
-    StageResult,
-    barrier,
-    prepare_model_folder,
-    prepare_text_features,
-    run_epoch_stage,
-    single_process_runtime,
-)
+from seqmotion.training.loop import EpochStage, run_epoch_stage
+from seqmotion.training.run_folder import STATE_DIR, StageResult, prepare_model_folder, prepare_text_features
 
 log = logging.getLogger(__name__)
 

@@ -13,6 +13,8 @@ import os
 import torch
 import torch.distributed as dist
 
+from seqmotion.devices import resolve_device
+
 
 @dataclasses.dataclass(frozen=True)
 class Runtime:
@@ -35,20 +37,14 @@ class Runtime:
         return self.device.type == "cuda"
 
 
-def choose_device(requested: str = "auto") -> torch.device:
-    if requested == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(requested)
-
-
 def setup_runtime(requested_device: str = "auto") -> Runtime:
     """Join the torchrun process group if there is one; pick the device."""
     world_size = int(os.environ.get("WORLD_SIZE", "1"))
     if world_size <= 1:
-        return Runtime(device=choose_device(requested_device))
+        return Runtime(device=resolve_device(requested_device))
     rank = int(os.environ["RANK"])
     local_rank = int(os.environ.get("LOCAL_RANK", "0"))
-    device = choose_device(requested_device)
+    device = resolve_device(requested_device)
     if device.type == "cuda":
         torch.cuda.set_device(local_rank)
         device = torch.device("cuda", local_rank)
@@ -69,3 +65,14 @@ def all_reduce_mean(value: float, runtime: Runtime) -> float:
     tensor = torch.tensor([value], dtype=torch.float64, device=runtime.device)
     dist.all_reduce(tensor)
     return float(tensor.item() / runtime.world_size)
+
+
+def single_process_runtime(device: str) -> Runtime:
+    """The runtime of a plain (not torchrun) process."""
+    return Runtime(device=resolve_device(device))
+
+
+def barrier(runtime: Runtime) -> None:
+    """Wait for every rank (no-op in a single process)."""
+    if runtime.distributed and dist.is_initialized():
+        dist.barrier()

@@ -10,17 +10,18 @@
   networks (text encoder, prior, posterior, attention, generator, decoder) separately.
 * Frozen text features are computed once for every text of the train and val splits, before
   the first step, and kept in ``cache/text_features.safetensors`` in the model folder.
-* **Segmented training** (:class:`LengthCurriculum`): the pairs are sorted by max(len A, len B);
-  stage S trains on the pairs of at most S snippets, from ``curriculum_start_snippets`` up to 49.
-  A stage runs sub-epochs until one of ST2M's rules ends it: ``curriculum_max_sub_epochs``
-  sub-epochs, ``curriculum_patience`` sub-epochs without a new minimum of the validation loss,
-  or a validation loss ``curriculum_rise_tolerance`` above the stage's minimum. A stage with
-  fewer than ``curriculum_min_stage_items`` training or validation pairs is skipped (the
-  official code: 32). Validation uses the val pairs within the same limit, free running (no
-  teacher forcing) and, by default, decoding the prior's z as generation does; the official
-  validation decodes the posterior's z instead (``validation_latent="posterior"``). With
-  ``curriculum=False`` a single stage trains on every length from the start, under the same
-  stopping rule.
+* **Segmented training** (paper §3.4), run from one
+  :class:`~seqmotion.training.config.CurriculumConfig` (built by
+  :func:`~seqmotion.training.config.curriculum_config` from the model and training configs):
+  the pairs are sorted by max(len A, len B); stage S trains on the pairs of at most S snippets,
+  from the start length up to 49. A stage runs sub-epochs until one of ST2M's rules ends it: its
+  cap of sub-epochs, ``patience`` sub-epochs without a new minimum of the validation loss, or a
+  validation loss ``rise_tolerance`` above the stage's minimum. A stage with fewer than
+  ``min_stage_items`` training or validation pairs is skipped (the official code: 32).
+  Validation uses the val pairs within the same limit, free running (no teacher forcing) and, by
+  default, decoding the prior's z as generation does; the official validation decodes the
+  posterior's z instead (``validation_latent="posterior"``). With ``curriculum=False`` a single
+  stage trains on every length from the start, under the same stopping rule.
 """
 
 from __future__ import annotations
@@ -37,6 +38,16 @@ from typing import Any
 import torch
 from torch import nn
 
+from seqmotion.data.folders import (
+    DataFormat,
+    SegmentText,
+    SplitData,
+    check_extra_data,
+    check_split,
+    detect_data_format,
+    load_training_split,
+    training_normalizer,
+)
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
 from seqmotion.fileio import check_output_location
 from seqmotion.model import (
@@ -46,34 +57,25 @@ from seqmotion.model import (
     SequentialMotionGenerator,
     join_texts,
 )
-from seqmotion.pretrained import AUTOENCODER_FILE, DECODER_FILE, GENERATOR_FILE
+from seqmotion.modelio.checkpoint import load_weights, save_weights
+from seqmotion.modelio.pretrained import AUTOENCODER_FILE, DECODER_FILE, GENERATOR_FILE
 from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import load_weights, save_weights
-from seqmotion.training.config import GeneratorTrainConfig, curriculum_stages
+from seqmotion.training.config import CurriculumConfig, GeneratorTrainConfig, curriculum_config
 from seqmotion.training.datasets import (
-    DataFormat,
     PairBatch,
     SegmentPairDataset,
-    SegmentText,
     SingleSegmentDataset,
-    SplitData,
-    check_extra_data,
-    check_split,
     collate_pairs,
     collate_single_as_pairs,
-    detect_data_format,
-    load_training_split,
-    training_normalizer,
 )
-from seqmotion.training.distributed import Runtime, all_reduce_mean
-from seqmotion.training.loop import (
+from seqmotion.training.distributed import Runtime, all_reduce_mean, single_process_runtime
+from seqmotion.training.loop import TrainingLoop
+from seqmotion.training.run_folder import (
     StageResult,
-    TrainingLoop,
     folder_normalizer,
     prepare_model_folder,
     prepare_text_features,
     reset_stage_files,
-    single_process_runtime,
     write_stage_record,
 )
 
@@ -82,37 +84,6 @@ log = logging.getLogger(__name__)
 PairDatasetLike = SegmentPairDataset | SingleSegmentDataset
 
 # Segmented training ------------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class LengthCurriculum:
-    """The snippet limits of segmented training and the rule that ends each stage."""
-
-    stages: tuple[int, ...]
-    max_sub_epochs: int
-    patience: int
-    rise_tolerance: float
-    final_max_sub_epochs: int | None = None  # the last stage's cap; None = max_sub_epochs
-    min_stage_items: int = 1  # a stage with fewer training or validation pairs is skipped
-
-    def sub_epoch_cap(self, stage_index: int) -> int:
-        """Most sub-epochs stage ``stage_index`` may run."""
-        if stage_index == len(self.stages) - 1 and self.final_max_sub_epochs is not None:
-            return self.final_max_sub_epochs
-        return self.max_sub_epochs
-
-    @classmethod
-    def from_configs(cls, model_config: ModelConfig, train_config: GeneratorTrainConfig) -> LengthCurriculum:
-        """The model config's curriculum, with the training preset's wall-time caps applied."""
-        max_sub_epochs = model_config.curriculum_max_sub_epochs
-        if train_config.max_sub_epochs is not None:
-            max_sub_epochs = min(max_sub_epochs, train_config.max_sub_epochs)
-        final = train_config.final_stage_sub_epochs
-        return cls(stages=curriculum_stages(model_config, train_config.curriculum_step),
-                   max_sub_epochs=max_sub_epochs, patience=model_config.curriculum_patience,
-                   rise_tolerance=model_config.curriculum_rise_tolerance,
-                   final_max_sub_epochs=None if final is None else min(final, model_config.curriculum_max_sub_epochs),
-                   min_stage_items=model_config.curriculum_min_stage_items)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,14 +96,14 @@ class CurriculumState:
     epochs_since_best: int = 0
     finished: bool = False
 
-    def limit(self, curriculum: LengthCurriculum) -> int:
+    def limit(self, curriculum: CurriculumConfig) -> int:
         """The current stage's snippet limit."""
         return curriculum.stages[self.stage_index]
 
-    def after_validation(self, curriculum: LengthCurriculum, val_loss: float) -> CurriculumState:
+    def after_validation(self, curriculum: CurriculumConfig, val_loss: float) -> CurriculumState:
         """The state after a sub-epoch whose validation loss was ``val_loss``.
 
-        The stage ends after its cap of sub-epochs (:meth:`LengthCurriculum.sub_epoch_cap`), after
+        The stage ends after its cap of sub-epochs (:meth:`CurriculumConfig.sub_epoch_cap`), after
         ``patience`` sub-epochs in a row without a new minimum, or when the loss is
         ``rise_tolerance`` or more above the stage's minimum; the next stage starts with a fresh
         minimum.
@@ -150,7 +121,7 @@ class CurriculumState:
             return self.next_stage(curriculum)
         return dataclasses.replace(self, sub_epochs=sub_epochs, best_loss=best, epochs_since_best=since_best)
 
-    def next_stage(self, curriculum: LengthCurriculum) -> CurriculumState:
+    def next_stage(self, curriculum: CurriculumConfig) -> CurriculumState:
         """The first sub-epoch of the next stage (or the finished state after the last one)."""
         index = self.stage_index + 1
         if index >= len(curriculum.stages):
@@ -161,7 +132,7 @@ class CurriculumState:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, data: Any, curriculum: LengthCurriculum) -> CurriculumState:
+    def from_dict(cls, data: Any, curriculum: CurriculumConfig) -> CurriculumState:
         """Rebuild a saved state; one that does not fit ``curriculum`` raises CheckpointError."""
         try:
             state = cls(stage_index=int(data["stage_index"]), sub_epochs=int(data["sub_epochs"]),
@@ -293,7 +264,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     loop = TrainingLoop(stage="generator", model=model, optimizer=optimizer, config=train_config, runtime=runtime,
                         run_dir=run, train_step=train_step, eval_step=eval_step, save_weights=save,
                         clip_groups=gradient_clip_groups(model), tensorboard=tensorboard)
-    curriculum = LengthCurriculum.from_configs(model_config, train_config)
+    curriculum = curriculum_config(model_config, train_config)
     state = CurriculumState()
     if resume and loop.resume() and "curriculum" in loop.state.extra:
         state = CurriculumState.from_dict(loop.state.extra["curriculum"], curriculum)
@@ -352,7 +323,7 @@ def generator_pairs(data_root: str | os.PathLike[str], data_format: DataFormat, 
     return train_set, val_set, collate, text_pairs
 
 
-def _segmented_training(loop: TrainingLoop, config: GeneratorTrainConfig, curriculum: LengthCurriculum,
+def _segmented_training(loop: TrainingLoop, config: GeneratorTrainConfig, curriculum: CurriculumConfig,
                         state: CurriculumState, train_set: PairDatasetLike, val_set: PairDatasetLike,
                         collate: Callable[[list], PairBatch]) -> tuple[CurriculumState, str, dict[str, float]]:
     """Sub-epochs until the curriculum, ``epochs`` or ``max_steps`` ends; (state, stop reason, last metrics)."""
@@ -373,7 +344,7 @@ def _segmented_training(loop: TrainingLoop, config: GeneratorTrainConfig, curric
                      max(minimum, small), limit)
             state = state.next_stage(curriculum)
             continue
-        epoch = loop.train_epoch(subset, collate, max_batches=config.sub_epoch_steps,
+        epoch = loop.train_epoch(subset, collate, max_batches=curriculum.sub_epoch_steps,
                                  description=f"generator <={limit} snippets, sub-epoch {state.sub_epochs + 1}")
         if not epoch.completed:
             return state, "max_steps", metrics

@@ -18,32 +18,23 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from seqmotion.errors import DataFormatError
-from seqmotion.fileio import check_output_location
-from seqmotion.model import FrozenTextFeatureCache, LengthEstimator, ModelConfig, length_loss
-from seqmotion.pretrained import LENGTH_FILE
-from seqmotion.training.checkpoint import save_weights
-from seqmotion.training.config import LengthTrainConfig
-from seqmotion.training.datasets import (
-    TextLengthBatch,
-    TextLengthDataset,
+from seqmotion.data.folders import (
     check_extra_data,
     check_split,
-    collate_text_lengths,
     detect_data_format,
     load_training_split,
     training_normalizer,
 )
-from seqmotion.training.distributed import Runtime
-from seqmotion.training.loop import (
-    EpochStage,
-    StageResult,
-    folder_normalizer,
-    prepare_model_folder,
-    prepare_text_features,
-    run_epoch_stage,
-    single_process_runtime,
-)
+from seqmotion.errors import DataFormatError
+from seqmotion.fileio import check_output_location
+from seqmotion.model import FrozenTextFeatureCache, LengthEstimator, ModelConfig, length_loss
+from seqmotion.modelio.checkpoint import save_weights
+from seqmotion.modelio.pretrained import LENGTH_FILE
+from seqmotion.training.config import LengthTrainConfig
+from seqmotion.training.datasets import TextLengthBatch, TextLengthDataset, collate_text_lengths
+from seqmotion.training.distributed import Runtime, single_process_runtime
+from seqmotion.training.loop import EpochStage, run_epoch_stage
+from seqmotion.training.run_folder import StageResult, folder_normalizer, prepare_model_folder, prepare_text_features
 
 log = logging.getLogger(__name__)
 

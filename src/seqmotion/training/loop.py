@@ -18,9 +18,8 @@ everything that is the same for every stage:
 Validation runs in a forked RNG seeded with the training seed, so it sees the same noise each
 time and does not shift the training RNG stream (a resumed run would otherwise diverge).
 
-The rest of the module prepares the model folder (:mod:`seqmotion.pretrained`): it writes
-``model_config.json`` or refuses a folder holding another config, fixes the normaliser, and
-writes ``train_<stage>.json``.
+:func:`run_epoch_stage` drives it for the epoch-based stages; the folder it trains into is
+:mod:`seqmotion.training.run_folder`'s.
 """
 
 from __future__ import annotations
@@ -28,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-import shlex
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -42,23 +40,15 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Dataset, DistributedSampler
 from tqdm import tqdm
 
-from seqmotion import __version__
-from seqmotion.errors import CheckpointError, InputError
-from seqmotion.model.config import ModelConfig
-from seqmotion.model.text import FrozenTextFeatureCache, build_text_feature_cache
-from seqmotion.pretrained import MODEL_CONFIG_FILE, NORMALIZER_FILE, load_normalizer, save_normalizer
-from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import load_training_state, save_json, save_training_state
+from seqmotion.errors import CheckpointError
+from seqmotion.modelio.checkpoint import load_training_state, save_training_state
 from seqmotion.training.config import StageTrainConfig
 from seqmotion.training.csvlog import MetricsLog
-from seqmotion.training.distributed import Runtime, choose_device
+from seqmotion.training.distributed import Runtime
+from seqmotion.training.run_folder import LOG_DIR, STATE_DIR, StageResult, reset_stage_files, write_stage_record
 
 log = logging.getLogger(__name__)
 
-STATE_DIR = "state"
-LOG_DIR = "logs"
-CACHE_DIR = "cache"
-TEXT_CACHE_FILE = "text_features.safetensors"
 _STATE_FORMAT = 1
 
 TrainStep = Callable[[nn.Module, Any], tuple[torch.Tensor, dict[str, float]]]
@@ -418,8 +408,6 @@ class TrainingLoop:
                 metrics_log.close()
 
 
-# Model folder --------------------------------------------------------------------------------
-
 
 def train_epochs(loop: TrainingLoop, train_set: Dataset, val_set: Dataset, collate: Callable[[list], Any],
                  epochs: int | None, description: str) -> dict[str, float]:
@@ -487,141 +475,3 @@ def run_epoch_stage(spec: EpochStage, config: StageTrainConfig, runtime: Runtime
     return result
 
 
-def resolve_device(requested: str) -> torch.device:
-    """``auto`` -> CUDA when available, else CPU; an explicit ``cuda`` without a GPU is an InputError."""
-    device = choose_device(requested)
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise InputError(f"--device {requested} asked for, but CUDA is not available here; use --device cpu")
-    return device
-
-
-def single_process_runtime(device: str) -> Runtime:
-    """The runtime of a plain (not torchrun) process."""
-    return Runtime(device=resolve_device(device))
-
-
-def barrier(runtime: Runtime) -> None:
-    """Wait for every rank (no-op in a single process)."""
-    if runtime.distributed and dist.is_initialized():
-        dist.barrier()
-
-
-def config_differences(saved: ModelConfig, requested: ModelConfig) -> list[str]:
-    """``field: saved -> requested`` for every field that differs."""
-    a, b = saved.to_dict(), requested.to_dict()
-    return [f"{k}: {a[k]!r} -> {b[k]!r}" for k in sorted(a) if a[k] != b[k]]
-
-
-def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runtime) -> None:
-    """Write ``model_config.json``, or check that the folder's one is ``model_config``.
-
-    A folder that holds a model trained with another config is refused (an InputError naming
-    the fields that differ), since its stages would not fit together.
-    """
-    path = run_dir / MODEL_CONFIG_FILE
-    if path.is_file():
-        saved = ModelConfig.load(path)
-        differences = config_differences(saved, model_config)
-        if differences:
-            raise InputError(
-                f"{run_dir} holds a model trained with another config ({'; '.join(differences)}); "
-                "use a new --out or the same --preset, --mode and ablation options as before"
-            )
-        return
-    if runtime.is_main:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        model_config.save(path)
-
-
-def folder_normalizer(run_dir: Path, data_normalizer: Callable[[], Normalizer], runtime: Runtime) -> Normalizer:
-    """The folder's normaliser if an earlier stage fixed one, else the data's (then saved).
-
-    Every stage of a model must read features normalised the same way, even when a later stage
-    trains on another folder; the first stage's statistics win.
-    """
-    if (run_dir / NORMALIZER_FILE).is_file():
-        return load_normalizer(run_dir)
-    normalizer = data_normalizer()
-    if runtime.is_main:
-        save_normalizer(run_dir, normalizer)
-    barrier(runtime)
-    return normalizer
-
-
-def reset_stage_files(run_dir: Path, stage: str, runtime: Runtime) -> None:
-    """Remove a stage's resume state and logs, to start it over."""
-    if runtime.is_main:
-        (run_dir / STATE_DIR / f"{stage}_latest.pt").unlink(missing_ok=True)
-        for name in (f"{stage}_train.csv", f"{stage}_val.csv"):
-            (run_dir / LOG_DIR / name).unlink(missing_ok=True)
-    barrier(runtime)
-
-
-def prepare_text_features(config: ModelConfig, run_dir: Path, runtime: Runtime, sentence_texts: Sequence[str],
-                          token_texts: Sequence[str], text_features: FrozenTextFeatureCache | None = None,
-                          ) -> FrozenTextFeatureCache:
-    """Frozen text features of every text a stage will read, encoded once before its first step.
-
-    They are kept in ``cache/text_features.safetensors`` of the model folder, so a resumed
-    run or a later stage encodes nothing it has seen. ``text_features`` replaces the encoders
-    the config names (tests pass fakes). Rank 0 encodes and saves; the other ranks read the file.
-    """
-    cache_path = run_dir / CACHE_DIR / TEXT_CACHE_FILE
-
-    def build() -> FrozenTextFeatureCache:
-        return build_text_feature_cache(config, device=runtime.device, cache_path=cache_path)
-
-    cache = text_features
-    if runtime.is_main or cache is not None:
-        cache = build() if cache is None else cache
-        log.info("text features for %d sentence and %d token texts (cache %s)", len(set(sentence_texts)),
-                 len(set(token_texts)), cache_path)
-        cache.precompute(sentence_texts=sentence_texts, token_texts=token_texts)
-        if runtime.is_main:
-            cache.save()
-    barrier(runtime)
-    if cache is None:
-        cache = build()  # reads what rank 0 saved
-        cache.precompute(sentence_texts=sentence_texts, token_texts=token_texts)
-    return cache
-
-
-@dataclasses.dataclass(frozen=True)
-class StageResult:
-    """What a stage did: counters, wall time, why it stopped, last metrics and the weights it wrote.
-
-    ``stop_reason`` is ``"epochs"``, ``"max_steps"`` or (generator) ``"curriculum"``; ``model`` is
-    the trained network itself (unwrapped, on its training device).
-    """
-
-    stage: str
-    steps: int
-    epochs: int
-    wall_time_s: float
-    stop_reason: str
-    metrics: dict[str, float]
-    weights: Path
-    extra: dict[str, Any] = dataclasses.field(default_factory=dict)
-    model: nn.Module | None = dataclasses.field(default=None, repr=False, compare=False)
-
-
-def write_stage_record(run_dir: Path, config: StageTrainConfig, data: Mapping[str, Any], runtime: Runtime,
-                       result: StageResult | None, command: Sequence[str] | None) -> None:
-    """``train_<stage>.json``: the training config, data, device, command and (when done) the result."""
-    if not runtime.is_main:
-        return
-    record: dict[str, Any] = {
-        "seqmotion_version": __version__,
-        "train_config": config.to_dict(),
-        "data": dict(data),
-        "device": str(runtime.device),
-        "world_size": runtime.world_size,
-        "torch_threads": torch.get_num_threads(),
-        "command": None if command is None else shlex.join(command),
-    }
-    if result is not None:
-        record.update({
-            "steps": result.steps, "epochs": result.epochs, "wall_time_s": round(result.wall_time_s, 2),
-            "stop_reason": result.stop_reason, "final_metrics": result.metrics, **result.extra,
-        })
-    save_json(run_dir / f"train_{config.stage}.json", record)

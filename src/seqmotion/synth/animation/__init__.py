@@ -1,7 +1,7 @@
 """Animation vocabulary of the built-in corpus: segment labels in, joint motion out.
 
 ``animate_sequence(labels, rng, style)`` performs a sequence of
-:class:`~seqmotion.synth.labels.SegmentLabel` s as one continuous motion of the SMPL 22-joint
+:class:`~seqmotion.data.labels.SegmentLabel` s as one continuous motion of the SMPL 22-joint
 skeleton (``(T, 22, 3)`` metres, Y up, 20 fps, feet on the floor). Modules, one job each:
 
 * ``rig``: bind pose, angle channels, forward kinematics, floor clearances;

@@ -14,11 +14,11 @@ import functools
 
 import numpy as np
 
+from seqmotion.data.labels import BodyState, Direction
 from seqmotion.skeleton import FPS
 from seqmotion.synth.animation import easing, gait, ik, poses, rig
 from seqmotion.synth.animation.poses import LEFT, RIGHT, arm, arm_of, arm_to, put_arm, spine_bend
 from seqmotion.synth.animation.track import Cue, SegmentTrack, hold
-from seqmotion.synth.labels import BodyState, Direction
 
 _SIGN = (1.0, -1.0)  # +X is the left side
 

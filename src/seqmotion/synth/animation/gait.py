@@ -26,10 +26,10 @@ from collections.abc import Callable
 import numpy as np
 from scipy.ndimage import minimum_filter1d
 
+from seqmotion.data.labels import BodyState, Direction, Reference
 from seqmotion.skeleton import FPS
 from seqmotion.synth.animation import easing, ik, poses, rig
 from seqmotion.synth.animation.track import Cue, SegmentTrack, concatenate, feet_at, rotate_xz
-from seqmotion.synth.labels import BodyState, Direction, Reference
 
 
 @dataclasses.dataclass(frozen=True)

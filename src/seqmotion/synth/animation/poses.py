@@ -16,9 +16,9 @@ import functools
 
 import numpy as np
 
+from seqmotion.data.labels import BodyState
 from seqmotion.synth.animation import ik, rig
 from seqmotion.synth.animation.style import Style
-from seqmotion.synth.labels import BodyState
 
 LEFT, RIGHT = 0, 1
 _ARM_JOINTS = ((rig.L_COLLAR, rig.L_SHOULDER, rig.L_ELBOW), (rig.R_COLLAR, rig.R_SHOULDER, rig.R_ELBOW))

@@ -24,13 +24,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from seqmotion.data.labels import FAMILY_BY_NAME, BodyState, Category, Reference, SegmentLabel
 from seqmotion.errors import InputError
 from seqmotion.skeleton import FPS
 from seqmotion.synth.animation import actions, gait, poses, transitions
 from seqmotion.synth.animation.blend import SequenceMotion, assemble
 from seqmotion.synth.animation.style import Style
 from seqmotion.synth.animation.track import Cue, SegmentTrack, rotate_xz, split
-from seqmotion.synth.labels import FAMILY_BY_NAME, BodyState, Category, Reference, SegmentLabel
 
 PERFORMERS = {**gait.PERFORMERS, **actions.PERFORMERS, **transitions.PERFORMERS}
 _MIN_ACTION_FRAMES = 16  # what is left for the action after a prelude

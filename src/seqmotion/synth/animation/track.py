@@ -14,9 +14,9 @@ import dataclasses
 
 import numpy as np
 
+from seqmotion.data.labels import BodyState, SegmentLabel, Side, Speed
 from seqmotion.synth.animation.poses import Stance
 from seqmotion.synth.animation.style import Style
-from seqmotion.synth.labels import BodyState, SegmentLabel, Side, Speed
 
 
 @dataclasses.dataclass

@@ -15,11 +15,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from seqmotion.data.labels import BodyState
 from seqmotion.skeleton import FPS
 from seqmotion.synth.animation import easing, poses, rig
 from seqmotion.synth.animation.poses import LEFT, RIGHT, Stance, arm, side_pose, spine_bend
 from seqmotion.synth.animation.track import Cue, SegmentTrack
-from seqmotion.synth.labels import BodyState
 
 _ARMS = ((rig.L_COLLAR, rig.L_SHOULDER, rig.L_ELBOW), (rig.R_COLLAR, rig.R_SHOULDER, rig.R_ELBOW))
 

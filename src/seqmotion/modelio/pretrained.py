@@ -24,8 +24,8 @@ from pathlib import Path
 import torch
 
 from seqmotion.errors import CheckpointError, InputError
+from seqmotion.modelio.checkpoint import file_sha256, load_json, load_metadata, load_weights, save_weights
 from seqmotion.representation import Normalizer
-from seqmotion.training.checkpoint import file_sha256, load_json, load_metadata, load_weights, save_weights
 
 MODEL_CONFIG_FILE = "model_config.json"
 NORMALIZER_FILE = "normalizer.safetensors"
@@ -38,15 +38,17 @@ DECODER_RECORD_FILE = "train_decoder.json"  # the stage's record; it names a sto
 REFINED_FROM_KEY = "generator_sha256"
 DEFAULT_NAME = "default"
 DEFAULT_EVALUATOR_NAME = "evaluator"
+# The shipped folders are package data of seqmotion itself (src/seqmotion/assets).
+_ASSETS_DIR = Path(__file__).resolve().parent.parent / "assets"
 
 
 def default_model_dir() -> Path:
-    return Path(__file__).resolve().parent / "assets" / DEFAULT_NAME
+    return _ASSETS_DIR / DEFAULT_NAME
 
 
 def default_evaluator_dir() -> Path:
     """The evaluator trained on the default corpus, shipped so evaluation works out of the box."""
-    return Path(__file__).resolve().parent / "assets" / DEFAULT_EVALUATOR_NAME
+    return _ASSETS_DIR / DEFAULT_EVALUATOR_NAME
 
 
 def resolve_model_dir(name_or_path: str | os.PathLike[str]) -> Path:

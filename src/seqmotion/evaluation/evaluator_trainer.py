@@ -33,6 +33,7 @@ import torch
 from torch import nn
 from torch.utils.data import Dataset
 
+from seqmotion.data.folders import SplitData, check_split, detect_data_format, load_split, training_normalizer
 from seqmotion.data.sequential import corpus_identity
 from seqmotion.errors import DataFormatError, InputError
 from seqmotion.evaluation.evaluator import EvaluatorConfig, TextMotionEvaluator, save_evaluator
@@ -40,21 +41,10 @@ from seqmotion.evaluation.word_features import WordFeatures, pair_tagged_text
 from seqmotion.fileio import check_output_location
 from seqmotion.representation import Normalizer
 from seqmotion.training.config import EvaluatorTrainConfig
-from seqmotion.training.datasets import (
-    MotionStore,
-    SplitData,
-    check_split,
-    detect_data_format,
-    load_split,
-    training_normalizer,
-)
-from seqmotion.training.distributed import Runtime
-from seqmotion.training.loop import (
-    EpochStage,
-    StageResult,
-    run_epoch_stage,
-    single_process_runtime,
-)
+from seqmotion.training.datasets import MotionStore
+from seqmotion.training.distributed import Runtime, single_process_runtime
+from seqmotion.training.loop import EpochStage, run_epoch_stage
+from seqmotion.training.run_folder import StageResult
 
 log = logging.getLogger(__name__)
 

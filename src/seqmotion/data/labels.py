@@ -1,16 +1,18 @@
 """Structured labels of the built-in corpus: what each segment *is*, independent of wording.
 
-This module is the contract between the three parts of the generator:
+This module is the contract between the three parts of the generator (:mod:`seqmotion.synth`):
 
-* the script logic (``script.py``) decides a sequence of :class:`SegmentLabel` s, tracking
-  the body state across segments;
-* the animation vocabulary (``animation/``) turns a label into joint rotations and a root
-  trajectory;
-* the text grammar (``grammar.py``) turns a label (and the previous one, for referential
-  texts) into a caption with ``word/POS`` tokens.
+* the script logic (:mod:`~seqmotion.synth.script`) decides a sequence of
+  :class:`SegmentLabel` s, tracking the body state across segments;
+* the animation vocabulary (:mod:`~seqmotion.synth.animation`) turns a label into joint
+  rotations and a root trajectory;
+* the text grammar (:mod:`~seqmotion.synth.grammar`) turns a label (and the previous one, for
+  referential texts) into a caption with ``word/POS`` tokens.
 
 Labels are also written next to every segment so metrics can check what a generated motion
-should be (state, side, direction).
+should be (state, side, direction). It lives in :mod:`seqmotion.data`, not in the generator,
+because training and evaluation read labels too and must not import the generator; it
+imports nothing from :mod:`seqmotion.synth`.
 """
 
 from __future__ import annotations
