@@ -50,6 +50,7 @@ from seqmotion.modelio.pretrained import MODEL_CONFIG_FILE, default_model_dir
 from seqmotion.official import official_switches
 from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 from seqmotion.pipeline.quantize import cast_rollout_bf16, quantize_int8
+from seqmotion.presets import MODEL_SIZE_FIELDS
 from seqmotion.representation import Normalizer
 
 TEXTS = (
@@ -99,7 +100,9 @@ def build_pipeline(preset: str, precision: str, device: torch.device) -> tuple[S
             "random init, stand-in CLIP / GloVe features"
     if (folder / MODEL_CONFIG_FILE).is_file():
         shipped = ModelConfig.load(folder / MODEL_CONFIG_FILE)
-        if shipped == ModelConfig.preset(preset, shipped.mode):
+        # Sizes decide the speed; training-only switches (posterior_mirror_ratio, ...) do not.
+        reference = ModelConfig.preset(preset, shipped.mode)
+        if all(getattr(shipped, field) == getattr(reference, field) for field in MODEL_SIZE_FIELDS):
             quantize = None if precision == "fp32" else precision
             return SequentialMotionPipeline.from_pretrained("default", device=str(device), quantize=quantize), \
                 "shipped"
