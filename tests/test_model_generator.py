@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 import torch
 from safetensors.torch import load_file, save_file
@@ -384,3 +385,47 @@ def test_next_gate_code_reads_the_transition_codes_first_then_the_given_code() -
     assert torch.equal(next_gate_code(start, 1, otherwise), start[:, 2])
     assert next_gate_code(start, 2, otherwise) is otherwise
     assert next_gate_code(start[:, :1], 0, otherwise) is otherwise
+
+
+def test_posterior_travel_scale_view_scales_the_root_and_keeps_the_limbs(golden_features, golden_mean_std) -> None:
+    from seqmotion.representation import Normalizer, features_to_joints, layout
+
+    mean, std = golden_mean_std
+    normalizer = Normalizer(mean, std)
+    model = tiny_model(posterior_travel_scale=2.0)
+    model.set_feature_normalizer(normalizer)
+    raw = golden_features.astype(np.float64)
+    normalised = torch.from_numpy(normalizer.normalize(raw)).float()[None].repeat(3, 1, 1)
+    views = model._scale_travel(normalised, torch.tensor([1.0, 2.0, 0.5])).double().numpy()
+    views = normalizer.denormalize(views)
+    np.testing.assert_allclose(views[0], raw, atol=1e-4)  # s = 1 leaves the motion as it is
+    joints = features_to_joints(raw)
+    path = np.linalg.norm(np.diff(joints[:, 0, [0, 2]], axis=0), axis=-1).sum()
+    for view, scale in ((views[1], 2.0), (views[2], 0.5)):
+        scaled = features_to_joints(view)
+        scaled_path = np.linalg.norm(np.diff(scaled[:, 0, [0, 2]], axis=0), axis=-1).sum()
+        assert scaled_path == pytest.approx(scale * path, rel=1e-3)
+        np.testing.assert_allclose(view[:, layout.ROOT_YAW_VEL], scale * raw[:, layout.ROOT_YAW_VEL], atol=1e-6)
+        # Heading-relative positions and rotations (the limbs) are untouched.
+        np.testing.assert_allclose(view[:, layout.RIC], raw[:, layout.RIC], atol=1e-4)
+        np.testing.assert_allclose(view[:, layout.ROT6D], raw[:, layout.ROT6D], atol=1e-4)
+
+
+def test_posterior_travel_scale_changes_only_what_the_posterior_reads() -> None:
+    normalizer = _mirror_normalizer()
+    scaling = tiny_model(posterior_travel_scale=3.0, trans_dropout=0.0, ae_dropout=0.0)
+    plain = tiny_model(trans_dropout=0.0, ae_dropout=0.0)
+    plain.load_state_dict(scaling.state_dict())
+    scaling.set_feature_normalizer(normalizer)
+    a, b = random_pair()
+    out = _forward(scaling, a, b, teacher_forcing=False, use_prior=False)
+    unscaled = _forward(plain, a, b, teacher_forcing=False, use_prior=False)
+    assert not torch.allclose(out.first.mu_posterior[:, 0], unscaled.first.mu_posterior[:, 0], atol=1e-4)
+    torch.testing.assert_close(out.first.target_codes, unscaled.first.target_codes)
+    scaling.eval()
+    plain.eval()
+    torch.testing.assert_close(_forward(scaling, a, b, use_prior=True).first.codes,
+                               _forward(plain, a, b, use_prior=True).first.codes)
+    for bad in (0.5, 11.0):
+        with pytest.raises(InputError, match="posterior_travel_scale"):
+            tiny_model(posterior_travel_scale=bad)

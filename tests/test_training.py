@@ -717,6 +717,12 @@ def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path
     code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g5"),
                             "--final-stage-sub-epochs", "10"], capsys)
     assert_one_line_error(code, err, "--final-stage-sub-epochs only applies to the generator stage")
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g6"),
+                            "--posterior-travel-scale", "0.5"], capsys)
+    assert_one_line_error(code, err, "posterior_travel_scale must be in [1, 10]")
+    code, _, err = run_cli(["train", "evaluator", "--data", str(small_data), "--preset", "tiny",
+                            "--out", str(tmp_path / "g7"), "--posterior-travel-scale", "2"], capsys)
+    assert_one_line_error(code, err, "only apply to the model stages")
     if not torch.cuda.is_available():
         code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "h"), "--device", "cuda"],
                                capsys)
@@ -974,13 +980,15 @@ def test_official_curriculum_skips_small_stages_and_validates_on_the_posterior(
 
 def test_generator_and_decoder_stages_train_with_a_mirrored_posterior(small_data: Path, trained_autoencoder: Path,
                                                                       tmp_path: Path) -> None:
-    mirrored = dataclasses.replace(TINY, posterior_mirror_ratio=0.5)
+    # The side and the travel views together, as `--posterior-mirror 0.5 --posterior-travel-scale 2`.
+    mirrored = dataclasses.replace(TINY, posterior_mirror_ratio=0.5, posterior_travel_scale=2.0)
     run = fresh_folder(trained_autoencoder, tmp_path / "run")
     (run / "model_config.json").unlink()
     result = train_generator(small_data, run, mirrored, tiny_generator_config(epochs=1),
                              text_features=fake_cache(mirrored))
     assert result.steps > 0 and np.isfinite(result.metrics["val_loss"])
-    assert ModelConfig.load(run / "model_config.json").posterior_mirror_ratio == 0.5
+    saved = ModelConfig.load(run / "model_config.json")
+    assert (saved.posterior_mirror_ratio, saved.posterior_travel_scale) == (0.5, 2.0)
     refined = train_decoder(small_data, run, mirrored, train_preset("decoder", "tiny"),
                             text_features=fake_cache(mirrored))
     assert refined.steps == 6 and "val_generated_total" in refined.metrics

@@ -114,6 +114,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: share of training segments whose posterior sees the left/right mirror "
                                 "image of the target, so the decoder takes side and turn direction from the text "
                                 "(default 0, the paper; docs/training.md)")
+    extension.add_argument("--posterior-travel-scale", type=float, default=None, metavar="F",
+                           help="generator: the posterior sees the target travelling and turning s times as fast, "
+                                "s drawn in [1/F, F] per segment, so the decoder takes distance and angle from "
+                                "the text (default 1: off; docs/training.md)")
     extension.add_argument("--max-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: at most N sub-epochs per curriculum stage (small preset 4)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
@@ -140,6 +144,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--prior-ratio", args.prior_ratio is not None),
                                    ("--prior-path-scope", args.prior_path_scope is not None),
                                    ("--posterior-mirror", args.posterior_mirror is not None),
+                                   ("--posterior-travel-scale", args.posterior_travel_scale is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words),
                                    ("--extra-data", bool(args.extra_data))) if on]
@@ -175,6 +180,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["prior_path_scope"] = args.prior_path_scope
     if args.posterior_mirror is not None:
         changes["posterior_mirror_ratio"] = args.posterior_mirror
+    if args.posterior_travel_scale is not None:
+        changes["posterior_travel_scale"] = args.posterior_travel_scale
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.fusion_previous_words:
@@ -220,6 +227,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--lambda-kl", args.lambda_kl), ("--prior-ratio", args.prior_ratio),
                         ("--prior-path-scope", args.prior_path_scope),
                         ("--posterior-mirror", args.posterior_mirror),
+                        ("--posterior-travel-scale", args.posterior_travel_scale),
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),

@@ -67,6 +67,7 @@ class ModelConfig(VersionedConfig):
         "fusion_previous_words": False, "prior_ratio": 0.0, "prior_path_scope": "all", "posterior_mirror_ratio": 0.0,
         "time_to_arrival": "remaining", "flip_backward_words": False, "first_query": "global",
         "attention_padding_mask": True, "curriculum_min_stage_items": 1, "validation_latent": "prior",
+        "posterior_travel_scale": 1.0,
     })
 
     version: int = CONFIG_VERSION
@@ -135,6 +136,11 @@ class ModelConfig(VersionedConfig):
     # motion (not in the paper). Its z then cannot tell which side acts or which way the body
     # turns, so the decoder has to take the side from the text; the losses keep the true target.
     posterior_mirror_ratio: float = 0.0
+    # Largest factor by which the posterior's view of the target scales its travel and turn rate
+    # (not in the paper; 1 = off): each training segment draws s log-uniformly in [1/F, F] and the
+    # posterior reads the motion whose root turns and travels s times as fast, limbs unchanged. Its
+    # z then cannot tell how far the body goes or turns, so the decoder takes it from the text.
+    posterior_travel_scale: float = 1.0
     # Segmented training (§3.4): the rule that records which variant a checkpoint is. The training
     # preset may only tighten it for wall time; training.config.curriculum_config merges the two.
     curriculum: bool = True
@@ -187,6 +193,8 @@ class ModelConfig(VersionedConfig):
                      "posterior_mirror_ratio"):
             if getattr(self, name) > 1:
                 raise InputError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not 1.0 <= self.posterior_travel_scale <= 10.0:
+            raise InputError(f"posterior_travel_scale must be in [1, 10] (1 = off), got {self.posterior_travel_scale}")
         if self.code_dim % self.trans_heads:
             raise InputError(f"code_dim ({self.code_dim}) must be divisible by trans_heads ({self.trans_heads})")
         if self.num_trans_tokens > self.max_snippets:

@@ -28,6 +28,7 @@ segments as one motion.
 from __future__ import annotations
 
 import dataclasses
+import math
 import numbers
 from collections.abc import Sequence
 
@@ -44,7 +45,7 @@ from seqmotion.model.text import GlobalTextProjection, LocalTextEncoder
 from seqmotion.model.text_cache import FrozenTextFeatureCache
 from seqmotion.model.transition import TransitionReasoner
 from seqmotion.model.vae import TemporalVAE
-from seqmotion.representation import Normalizer
+from seqmotion.representation import Normalizer, layout
 from seqmotion.representation.mirror import normalized_mirror
 
 START_TEXT = "start"
@@ -203,6 +204,8 @@ class SequentialMotionGenerator(nn.Module):
         self.register_buffer("_mirror_index", None, persistent=False)
         self.register_buffer("_mirror_scale", None, persistent=False)
         self.register_buffer("_mirror_offset", None, persistent=False)
+        self.register_buffer("_feature_mean", None, persistent=False)
+        self.register_buffer("_feature_std", None, persistent=False)
 
     # Setup ---------------------------------------------------------------------------------
 
@@ -228,6 +231,8 @@ class SequentialMotionGenerator(nn.Module):
         self._mirror_index = torch.from_numpy(index).to(device)
         self._mirror_scale = torch.from_numpy(scale).to(device, dtype)
         self._mirror_offset = torch.from_numpy(offset).to(device, dtype)
+        self._feature_mean = torch.tensor(normalizer.mean, device=device, dtype=dtype)
+        self._feature_std = torch.tensor(normalizer.std, device=device, dtype=dtype)
 
     def parameter_groups(self, lr: float, decoder_lr_scale: float = 0.1) -> list[dict]:
         """Optimiser groups as the official code: the motion decoder at ``lr × 0.1``, the rest at ``lr``.
@@ -359,19 +364,46 @@ class SequentialMotionGenerator(nn.Module):
         return self._rollout_train(cond, start, target, posterior_target, num_snippets, teacher_forcing, use_prior)
 
     def _posterior_view(self, motion: torch.Tensor, lengths: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-        """The codes the posterior reads: the target's, or in training its mirror image for a share
-        ``config.posterior_mirror_ratio`` of the samples (drawn per sample from torch's RNG)."""
+        """The codes the posterior reads: the target's, or in training a view of it that hides what
+        the text fixes: its mirror image for a share ``config.posterior_mirror_ratio`` of the
+        samples, and its travel and turn rate scaled (``config.posterior_travel_scale``). Draws
+        come per sample from torch's RNG."""
         ratio = self.config.posterior_mirror_ratio
-        if not self.training or ratio == 0:
+        max_scale = self.config.posterior_travel_scale
+        if not self.training or (ratio == 0 and max_scale == 1):
             return target
         if self._mirror_index is None:
-            raise InputError("posterior_mirror_ratio > 0 needs the training normaliser: call set_feature_normalizer")
-        chosen = torch.rand(motion.shape[0], device=motion.device) < ratio
+            raise InputError("posterior views need the training normaliser: call set_feature_normalizer")
         valid = length_mask(lengths, motion.shape[1]).unsqueeze(-1)
+        view = motion
+        if ratio > 0:
+            chosen = torch.rand(motion.shape[0], device=motion.device) < ratio
+            mirrored = motion[..., self._mirror_index] * self._mirror_scale + self._mirror_offset
+            view = torch.where(chosen[:, None, None], mirrored, motion)
+        if max_scale > 1:
+            log_range = math.log(max_scale)
+            scale = torch.exp((torch.rand(motion.shape[0], device=motion.device) * 2 - 1) * log_range)
+            view = self._scale_travel(view, scale)
         # Padding stays zero, as in the target, so the encoder sees the same frames.
-        mirrored_motion = (motion[..., self._mirror_index] * self._mirror_scale + self._mirror_offset) * valid
-        mirrored = self.autoencoder.encode(mirrored_motion, lengths, apply_dropout=False)
-        return torch.where(chosen[:, None, None], mirrored, target)
+        return self.autoencoder.encode(view * valid, lengths, apply_dropout=False)
+
+    def _scale_travel(self, motion: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
+        """Normalised features of the motion whose root turns and travels ``scale`` times as fast.
+
+        The yaw and root velocities are scaled; every joint's velocity (heading frame, which
+        includes the root's travel) gets the root's added horizontal velocity, so the limbs move
+        as before relative to the root. Positions and rotations are heading-relative: unchanged.
+        """
+        raw = motion * self._feature_std + self._feature_mean
+        s = scale[:, None, None]
+        root = raw[..., layout.ROOT_YAW_VEL.start:layout.ROOT_LIN_VEL.stop] * s
+        added = raw[..., layout.ROOT_LIN_VEL] * (s - 1)
+        joint_vel = raw[..., layout.LOCAL_VEL].unflatten(-1, (-1, 3))
+        joint_vel = torch.stack((joint_vel[..., 0] + added[..., :1], joint_vel[..., 1],
+                                 joint_vel[..., 2] + added[..., 1:]), dim=-1).flatten(-2)
+        scaled = torch.cat((root, raw[..., layout.ROOT_LIN_VEL.stop:layout.LOCAL_VEL.start], joint_vel,
+                            raw[..., layout.LOCAL_VEL.stop:]), dim=-1)
+        return (scaled - self._feature_mean) / self._feature_std
 
     def _rollout_train(self, cond: TextConditioning, start: torch.Tensor, target: torch.Tensor,
                        posterior_target: torch.Tensor, num_snippets: torch.Tensor, teacher_forcing: bool,
