@@ -20,7 +20,7 @@ PACKAGE_ROOT = Path(seqmotion.__file__).resolve().parent
 FLOORS: tuple[tuple[str, ...], ...] = (
     ("errors",),
     ("fileio",),
-    ("rotations", "devices", "configs", "presets"),
+    ("rotations", "devices", "configs"),
     ("skeleton", "timeline", "presets"),
     ("representation",),
     ("data",),
@@ -36,7 +36,8 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("cli",),
 )
 FLOOR_OF = {room: level for level, rooms in enumerate(FLOORS) for room in rooms}
-# The package's own entry points, above everything.
+assert len(FLOOR_OF) == sum(map(len, FLOORS)), "a room is listed on two floors"
+# The package root (``seqmotion/__init__``, only ``__version__``) and its entry point.
 ENTRY_POINTS = {"__init__", "__main__"}
 
 
@@ -52,7 +53,7 @@ def _runtime_imports(tree: ast.AST, module: str, is_package: bool) -> Iterator[s
     is a module (importing a submodule through its package is a dependency on the submodule).
     """
     def visit(node: ast.AST) -> Iterator[str]:
-        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+        if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING"):
             yield from (name for child in node.orelse for name in visit(child))
             return
         if isinstance(node, ast.Import):
@@ -99,19 +100,25 @@ def test_every_room_has_a_floor() -> None:
     assert set(FLOOR_OF) - rooms == set(), "FLOORS names a room that no longer exists"
 
 
-def test_every_import_points_down() -> None:
+def _upward(graph: dict[str, set[str]]) -> list[str]:
+    """``module -> target`` for every import that does not point to a lower floor."""
     upward = []
-    for module, targets in _import_graph().items():
+    for module, targets in graph.items():
         room = _room(module)
         if room in ENTRY_POINTS:
             continue
         for target in targets:
             other = _room(target)
-            if other == room or other == "__init__":
+            if other == room or target == "seqmotion":  # the package root: __version__, below everything
                 continue
-            if FLOOR_OF[other] >= FLOOR_OF[room]:
+            if other in ENTRY_POINTS or FLOOR_OF[other] >= FLOOR_OF[room]:
                 upward.append(f"{module} -> {target}")
-    assert upward == [], "imports that do not point down:\n" + "\n".join(sorted(upward))
+    return sorted(upward)
+
+
+def test_every_import_points_down() -> None:
+    upward = _upward(_import_graph())
+    assert upward == [], "imports that do not point down:\n" + "\n".join(upward)
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -162,3 +169,17 @@ def test_the_checker_sees_a_cycle_and_an_upward_import() -> None:
     tree = ast.parse("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import seqmotion.cli\n"
                      "def f():\n    from seqmotion.training import loop\n")
     assert set(_runtime_imports(tree, "seqmotion.model.x", False)) == {"seqmotion.training\0loop"}
+    # A deferred import from evaluation into cli, one between rooms of one floor, and one through
+    # the package's own __init__ are caught; imports that point down are not.
+    graph = {"seqmotion.evaluation.quality": {"seqmotion.cli.options", "seqmotion.model.config"},
+             "seqmotion.export.bvh": {"seqmotion.render.encode", "seqmotion.rotations"},
+             "seqmotion.model.config": {"seqmotion", "seqmotion.__main__"},
+             "seqmotion.cli.options": {"seqmotion.pipeline.options"}}
+    assert _upward(graph) == ["seqmotion.evaluation.quality -> seqmotion.cli.options",
+                              "seqmotion.export.bvh -> seqmotion.render.encode",
+                              "seqmotion.model.config -> seqmotion.__main__"]
+
+
+def test_the_package_root_imports_nothing_of_its_own() -> None:
+    # Every room may read seqmotion.__version__, so the root must sit below them all.
+    assert _import_graph()["seqmotion"] == set()

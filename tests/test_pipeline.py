@@ -276,7 +276,7 @@ def test_generation_output_holds_every_sample(pipe) -> None:
         np.testing.assert_array_equal(m.features, n.features)
         assert m.spans == n.spans
     with pytest.raises(InputError, match="at least one motion"):
-        GenerationOutput(motions=(), seed=0)
+        GenerationOutput(motions=(), options=GenerationOptions())
 
 
 def test_generation_output_records_a_drawn_seed(pipe) -> None:
@@ -287,6 +287,10 @@ def test_generation_output_records_a_drawn_seed(pipe) -> None:
     again = pipe(list(TEXTS[:2]), [1, 1], options.replace(seed=output.seed))
     for m, n in zip(output, again, strict=True):
         np.testing.assert_array_equal(m.features, n.features)
+    # The output's own options are the concrete ones: they reproduce it as they are.
+    assert output.options == options.replace(seed=output.seed)
+    replay = pipe(list(TEXTS[:2]), [1, 1], output.options)
+    np.testing.assert_array_equal(replay[1].features, output[1].features)
 
 
 def test_a_motion_sequence_is_never_returned_bare(pipe) -> None:

@@ -81,7 +81,7 @@ _SMALL = Preset(
         "evaluator": {"lr": 3e-4, "batch_size": 32, "epochs": 8, "val_max_batches": 20, "log_every": 50,
                       "checkpoint_every": 500},
     },
-    # Trains on two CPU cores in minutes.
+    # Sized to train on two CPU cores.
     evaluator={"text_hidden": 256, "movement_hidden": 256, "movement_latent": 256, "motion_hidden": 256,
                "embedding_dim": 256},
     # The same fixed generator budget for every variant: good for comparing them, not for

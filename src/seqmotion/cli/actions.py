@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from seqmotion.cli.options import add_model
+
 # Shown per action; the model folder's vocabulary.json holds more.
 EXAMPLES_SHOWN = 3
 
@@ -16,8 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "was trained on, each with example texts from its training split. Texts unlike all of them get a "
         "warning from `seqmotion generate`.",
     )
-    parser.add_argument("--model", default="default", metavar="MODEL",
-                        help="model folder, or 'default' for the shipped model")
+    add_model(parser)
     parser.add_argument("--examples", type=int, default=EXAMPLES_SHOWN, metavar="N",
                         help=f"example phrasings per action (default {EXAMPLES_SHOWN})")
     parser.set_defaults(func=run)

@@ -12,8 +12,7 @@ import argparse
 from pathlib import Path
 
 from seqmotion.cli import generate
-from seqmotion.cli.options import declare_outputs
-from seqmotion.modelio.pretrained import DEFAULT_NAME
+from seqmotion.cli.options import add_device, add_model, add_seed, declare_outputs
 
 # The paper's motivating situation: the third and fourth texts only make sense after the
 # ones before them (a seated wave; "the other hand").
@@ -39,8 +38,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("demo", help="generate the built-in demo sequence into OUT (default out/)",
                                    description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default out/)")
-    parser.add_argument("--model", default=DEFAULT_NAME, help="model folder, or 'default' for the shipped model")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda (default auto)")
+    add_model(parser)
+    add_seed(parser)
+    add_device(parser)
     declare_outputs(parser, out="folder")
     parser.set_defaults(func=run)

@@ -20,8 +20,10 @@ from pathlib import Path
 from seqmotion.cli.options import (
     add_clip_source,
     add_generation_options,
+    add_label_seeds,
     add_model,
     add_refined_decoder,
+    add_threads,
     add_word_features,
     declare_outputs,
     generation_options,
@@ -64,10 +66,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     # The paper's protocol decodes every segment on its own and samples at temperature 1.
     add_generation_options(parser, decoding="segment")
     add_refined_decoder(parser)
-    parser.add_argument("--label-seeds", type=int, default=5, metavar="N",
-                        help="on labelled data (the built-in corpus): seeds over which every test sequence is "
-                        "generated whole for the label-following table (default 5; 0 skips it)")
-    parser.add_argument("--threads", type=positive_int, default=None, metavar="N", help="CPU threads for torch")
+    add_label_seeds(parser)
+    add_threads(parser)
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.md", help="also write the table here")
     parser.add_argument("--json", type=Path, default=None, metavar="FILE", help="write every estimate as JSON")
     declare_outputs(parser, out="file", json="file")
@@ -163,8 +163,6 @@ def _evaluate(args: argparse.Namespace) -> int:
     if official and (options.decoding == "joint" or options.temperature != 1.0):
         raise InputError("--protocol official decodes every segment on its own at temperature 1: drop "
                          "--decoding joint / --temperature")
-    if args.label_seeds < 0:
-        raise InputError(f"--label-seeds must be >= 0, got {args.label_seeds}")
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     if not args.data.is_dir():
@@ -202,9 +200,9 @@ def _evaluate(args: argparse.Namespace) -> int:
         row = f"{name} ({', '.join(notes)})" if notes else name
         rows[row] = protocol.evaluate(source.generate)
         if args.label_seeds and labelled:
-            # Whole sequences as the pipeline generates them, with this row's options (its linear
-            # Slerp included) but the user's text: side references resolved unless switched off.
-            generate = pipeline_generator(pipe, options)
+            # Whole sequences as a user's pipeline generates them: the row's options, but the
+            # pipeline's own (rotation) Slerp; the official protocol's linear one is for its pairs.
+            generate = pipeline_generator(pipe, options.replace(linear_slerp=False))
             report = evaluate_label_following(labelled, args.data, generate,
                                               [options.seed + 1000 * s for s in range(args.label_seeds)])
             label_tables[row] = report.table()

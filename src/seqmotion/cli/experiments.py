@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seqmotion.cli.options import add_word_features, declare_outputs, parse_named_models, positive_int
+from seqmotion.cli.options import add_threads, add_word_features, declare_outputs, parse_named_models
 from seqmotion.presets import PRESETS
 
 
@@ -33,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="the report (default docs/results.md)")
     tables.add_argument("--also", action="append", default=[], metavar="NAME=RUN",
                         help="evaluate an already trained model too, as an extra row NAME of Table 2 (repeatable)")
-    tables.add_argument("--threads", type=positive_int, default=None, metavar="N", help="CPU threads for torch")
+    add_threads(tables)
     add_word_features(tables)
     declare_outputs(tables, out="file", work="folder")
     tables.set_defaults(func=run)

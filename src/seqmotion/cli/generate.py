@@ -25,6 +25,7 @@ from pathlib import Path
 
 from seqmotion.cli.options import (
     add_clip_source,
+    add_device,
     add_generation_options,
     add_glove_dir,
     add_model,
@@ -71,7 +72,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quantize", choices=QUANTIZATIONS,
                         help="int8: dynamic quantisation (CPU only); bf16: the rollout in bfloat16 (fast on CPUs "
                         "with AMX / AVX-512 BF16 and on GPUs)")
-    parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda (default auto)")
+    add_device(parser)
     add_clip_source(parser)
     add_glove_dir(parser)
     parser.add_argument("--no-video", action="store_true", help="do not render the MP4")

@@ -31,6 +31,36 @@ def add_model(parser: argparse.ArgumentParser, help_text: str = "model folder, o
     parser.add_argument("--model", default=DEFAULT_NAME, help=f"{help_text} (default {DEFAULT_NAME})")
 
 
+def add_device(parser: argparse.ArgumentParser) -> None:
+    """``--device``: where torch runs; :func:`seqmotion.devices.resolve_device` checks it."""
+    parser.add_argument("--device", default="auto", metavar="DEV",
+                        help="auto (CUDA when available), cpu or cuda[:i] (default auto)")
+
+
+def add_threads(parser: argparse.ArgumentParser) -> None:
+    """``--threads N``: torch's CPU threads."""
+    parser.add_argument("--threads", type=positive_int, default=None, metavar="N",
+                        help="CPU threads for torch (default: torch's choice, one per core); on a machine "
+                        "shared with other jobs 1 is much faster, as waiting threads stall every operation")
+
+
+def add_label_seeds(parser: argparse.ArgumentParser) -> None:
+    """``--label-seeds N``: seeds of the label-following table (0 skips it)."""
+    parser.add_argument("--label-seeds", type=_non_negative_int, default=5, metavar="N",
+                        help="on labelled data (the built-in corpus): seeds over which every test sequence is "
+                        "generated whole for the label-following table (default 5; 0 skips it)")
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from exc
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
 def add_generation_options(parser: argparse.ArgumentParser, decoding: Decoding = "joint",
                            num_samples: bool = False) -> None:
     """The options of :class:`~seqmotion.pipeline.GenerationOptions`, one spelling on every command.
@@ -41,7 +71,7 @@ def add_generation_options(parser: argparse.ArgumentParser, decoding: Decoding =
     """
     add_seed(parser)
     if num_samples:
-        parser.add_argument("--num-samples", type=int, default=1, metavar="K",
+        parser.add_argument("--num-samples", type=int, default=1, metavar="N",
                             help="independent samples, generated as one batch (default 1)")
     parser.add_argument("--temperature", type=float, default=DEFAULT_TEMPERATURE, metavar="T",
                         help=f"scale of the latent sampling noise (default {DEFAULT_TEMPERATURE:g}): 1 samples as "
@@ -67,8 +97,8 @@ def generation_options(args: argparse.Namespace, linear_slerp: bool = False) -> 
 def add_refined_decoder(parser: argparse.ArgumentParser) -> None:
     """``--no-refined-decoder``: decode with the generator stage's decoder, the paper's model."""
     parser.add_argument("--no-refined-decoder", action="store_true",
-                        help="ignore the model folder's refined decoder (seqmotion train decoder; the shipped model "
-                        "has one) and decode with the generator stage's own, as the paper's model does")
+                        help="ignore the model folder's refined decoder, if it has one (seqmotion train decoder; the "
+                        "shipped model has none) and decode with the generator stage's own, as the paper's model does")
 
 
 def add_output(parser: argparse.ArgumentParser, kind: str, required: bool = True,

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from seqmotion.cli.options import (
     add_generation_options,
+    add_label_seeds,
     add_model,
     add_refined_decoder,
     declare_outputs,
@@ -37,8 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_refined_decoder(parser)
     parser.add_argument("--spread-sequences", type=int, default=50, metavar="N",
                         help="sequences whose two samples measure the sample spread (default 50; 0 skips it)")
-    parser.add_argument("--label-seeds", type=int, default=5, metavar="N",
-                        help="seeds over which label following is measured (default 5; 0 skips it)")
+    add_label_seeds(parser)
     parser.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the figures here")
     declare_outputs(parser, json="file")
     parser.set_defaults(func=run)

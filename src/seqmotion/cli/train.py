@@ -20,7 +20,7 @@ import dataclasses
 from pathlib import Path
 from typing import get_args
 
-from seqmotion.cli.options import add_output, add_seed, add_word_features, positive_int
+from seqmotion.cli.options import add_device, add_output, add_seed, add_threads, add_word_features, positive_int
 from seqmotion.errors import InputError
 from seqmotion.model.config import PRESET_NAMES, Mode, ModelConfig
 from seqmotion.training.config import STAGES, StageTrainConfig, train_preset
@@ -54,7 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "'generator' (reads the folder's autoencoder), then optionally 'decoder' (refines the generator's motion "
         "decoder on real motion for smoother transitions; not in the paper), and 'length' (independent). --data "
         "is a sequential dataset (the built-in corpus, or the paper's layout) or a HumanML3D folder. The 'small' "
-        "preset trains all four stages on the built-in corpus in about 100 minutes on two CPU cores. 'evaluator' "
+        "preset trains all four stages on the built-in corpus on two CPU cores (docs/training.md). 'evaluator' "
         "trains the text-motion matching evaluator of `seqmotion evaluate` into its own folder.",
     )
     parser.add_argument("stage", choices=STAGES, help="which stage to train")
@@ -66,8 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_output(parser, "folder", help_text="model folder to train into (created if needed)")
     parser.add_argument("--mode", default="st2m", metavar="MODE",
                         help=f"the paper's model or a baseline: {', '.join(get_args(Mode))} (default st2m)")
-    parser.add_argument("--device", default="auto", metavar="DEV",
-                        help="auto (CUDA when available), cpu or cuda[:i] (default auto)")
+    add_device(parser)
     parser.add_argument("--max-steps", type=positive_int, default=None, metavar="N",
                         help="stop after N optimiser steps (in total, resumes included)")
     parser.add_argument("--epochs", type=positive_int, default=None, metavar="N",
@@ -75,9 +74,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_seed(parser)
     parser.add_argument("--workers", type=_non_negative_int, default=0, metavar="N",
                         help="data-loading worker processes (default 0: load in the training process)")
-    parser.add_argument("--threads", type=positive_int, default=None, metavar="N",
-                        help="CPU threads for torch (default: torch's choice, one per core); on a machine "
-                        "shared with other jobs 1 is much faster, as waiting threads stall every operation")
+    add_threads(parser)
     parser.add_argument("--tensorboard", action="store_true", help="also log to TensorBoard (OUT/logs/tensorboard)")
     parser.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
                         help="continue from OUT/state/ if a previous run of this stage left one (default: yes); "

@@ -114,7 +114,7 @@ class EvaluatorConfig(VersionedConfig):
 
     @classmethod
     def small(cls) -> EvaluatorConfig:
-        """An evaluator that trains on two CPU cores in minutes (the ``small`` preset)."""
+        """An evaluator sized to train on two CPU cores (the ``small`` preset)."""
         return cls.preset("small")
 
     @classmethod

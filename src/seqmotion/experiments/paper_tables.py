@@ -41,6 +41,7 @@ from seqmotion.errors import InputError
 from seqmotion.evaluation.metrics import Estimate
 from seqmotion.evaluation.protocol import (
     METRICS,
+    PAPER_OPTIONS,
     ProtocolConfig,
     estimates_to_json,
     format_table,
@@ -49,6 +50,7 @@ from seqmotion.fileio import write_text
 from seqmotion.model.config import ModelConfig
 from seqmotion.modelio import pretrained
 from seqmotion.modelio.checkpoint import file_sha256, load_json, save_json
+from seqmotion.pipeline import GenerationOptions
 from seqmotion.presets import PRESETS, Preset
 from seqmotion.training.config import (
     AutoencoderTrainConfig,
@@ -121,8 +123,9 @@ class Row:
     key: str
     title: str
     variant: str | None  # None: the real motions, or ``model_dir``
-    slerp: bool = False
-    joint_decoding: bool = False  # the official per-segment decoding, for every method alike
+    # How the pairs are generated: the paper's protocol (every segment decoded on its own, for
+    # every method alike) unless the row measures an inference option.
+    options: GenerationOptions = PAPER_OPTIONS
     model_dir: str | None = None  # an extra, already trained model (``--also``)
 
 
@@ -132,8 +135,9 @@ ROWS: dict[str, Row] = {r.key: r for r in (
     Row("t2m_joint", "T2M-Joint", "t2m_joint"),
     Row("compulsion_code", "Compulsion-Code", "compulsion_code"),
     Row("ours", "Ours", "ours"),
-    Row("ours_slerp", "Ours (Slerp)", "ours", slerp=True),
-    Row("ours_joint", "Ours (joint decoding, seqmotion's default)", "ours", joint_decoding=True),
+    Row("ours_slerp", "Ours (Slerp)", "ours", options=PAPER_OPTIONS.replace(slerp=True)),
+    Row("ours_joint", "Ours (joint decoding, seqmotion's default)", "ours",
+        options=PAPER_OPTIONS.replace(decoding="joint")),
     Row("no_transition", "w/o Transition reasoning module", "no_transition"),
     Row("no_l2g", "w/o L2G semantic fusion module", "no_l2g"),
     Row("no_transition_loss", "w/o Transition loss", "no_transition_loss"),
@@ -332,7 +336,7 @@ class PaperTables:
         from seqmotion.evaluation.word_features import build_word_features
         from seqmotion.model.generator import join_texts
         from seqmotion.model.text_cache import build_text_feature_cache
-        from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
+        from seqmotion.pipeline import SequentialMotionPipeline
 
         results_dir = self.work / "results"
         missing = [k for k in row_keys if not _row_current(results_dir / f"{k}.json", self._row_decoder(k))]
@@ -357,9 +361,7 @@ class PaperTables:
                         joined = sorted({join_texts(p.text_a, p.text_b) for p in pairs})
                         shared_text.precompute(texts, [*texts, *joined])
                     pipe = SequentialMotionPipeline.from_pretrained(run, device="cpu", text_features=shared_text)
-                    options = GenerationOptions(decoding="joint" if row.joint_decoding else "segment",
-                                                slerp=row.slerp)
-                    source = ModelPairSource(pipe, options, batch=self.budget.protocol.generation_batch)
+                    source = ModelPairSource(pipe, row.options, batch=self.budget.protocol.generation_batch)
                     result = protocol.evaluate(source.generate)
                 seconds = time.perf_counter() - started
                 save_json(results_dir / f"{key}.json", {"row": key, "title": row.title, "budget": self.budget.name,

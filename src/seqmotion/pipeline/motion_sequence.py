@@ -20,6 +20,7 @@ from seqmotion.errors import InputError
 from seqmotion.export import save_bvh, save_web_json
 from seqmotion.export.bvh import Units
 from seqmotion.fileio import check_output_location, save_npy
+from seqmotion.pipeline.options import GenerationOptions
 from seqmotion.render import DEFAULT_SIZE, render_motion
 from seqmotion.representation import layout
 from seqmotion.timeline import SegmentSpan, check_spans, transition_frames
@@ -48,9 +49,9 @@ class MotionSequence:
     counted from this motion's first frame.
     ``start_frame`` is where this motion begins inside the motion it was cut from (a streaming
     session's whole output, or :meth:`segment`'s parent); it is 0 for a whole motion. ``seed``,
-    ``sample`` and ``temperature`` say how to reproduce it: the same texts, durations, seed,
-    ``num_samples``, temperature and the pipeline's slerp, joint-decoding and reference-resolution
-    settings give the same motion. Instances compare by
+    ``sample`` and ``temperature`` say how it was made; the :class:`GenerationOutput` it came in
+    holds the whole :class:`~seqmotion.pipeline.options.GenerationOptions`, and the same texts,
+    durations and options give the same motion. Instances compare by
     identity (their arrays would make ``==`` ambiguous); compare ``features`` to compare motions.
     """
 
@@ -190,15 +191,19 @@ class GenerationOutput:
     """What one call of the pipeline returns: every sample of the request, and how it was made.
 
     ``motions`` holds one :class:`MotionSequence` per sample, in sample order (one unless
-    ``num_samples > 1``): ``pipe(texts).motions[0]``. ``seed`` is the seed that was used (drawn
-    when the options left it None), so ``options.replace(seed=output.seed)`` reproduces it;
-    ``warnings`` are the script's warnings (unknown texts, frame-count-like durations), the same
-    for every sample.
+    ``num_samples > 1``): ``pipe(texts).motions[0]``. ``options`` are the options it was made
+    with, with the seed that was used (drawn when the request left it None), so calling the
+    pipeline again with ``output.options`` reproduces it; ``seed`` is that seed. ``warnings`` are
+    the script's warnings (unknown texts, frame-count-like durations), the same for every sample.
     """
 
     motions: tuple[MotionSequence, ...]
-    seed: int
+    options: GenerationOptions
     warnings: tuple[str, ...] = ()
+
+    @property
+    def seed(self) -> int:
+        return self.options.seed
 
     def __post_init__(self) -> None:
         if not self.motions:
@@ -215,4 +220,4 @@ class GenerationOutput:
 
     def __repr__(self) -> str:
         return (f"GenerationOutput({len(self.motions)} motion(s), {self.motions[0].num_frames} frames, "
-                f"seed={self.seed}, {len(self.warnings)} warning(s))")
+                f"{self.options}, {len(self.warnings)} warning(s))")

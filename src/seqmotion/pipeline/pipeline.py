@@ -188,7 +188,7 @@ class SequentialMotionPipeline:
                         for b, (segments, f, j) in enumerate(zip(per_sample, features, joints, strict=True)))
         log.info("generated %d sample(s), %d frames, %d segment(s) in %.2f s", options.num_samples,
                  sum(m.num_frames for m in motions), stream.num_segments, time.perf_counter() - started)
-        return GenerationOutput(motions=motions, seed=stream.seed, warnings=warnings)
+        return GenerationOutput(motions=motions, options=stream.options, warnings=warnings)
 
     def stream(self, options: GenerationOptions | None = None, batch: int | None = None) -> GenerationStream:
         """A fresh :class:`~seqmotion.pipeline.stream.GenerationStream` (the low-level engine).

@@ -36,7 +36,7 @@ def cast_rollout_bf16(model: SequentialMotionGenerator) -> None:
     """bfloat16 weights for everything but the motion autoencoder, in place.
 
     On CPUs with AMX or AVX-512 BF16 (and on GPUs) the per-step networks then run their matrix
-    products in bfloat16, about 3x faster batched than float32 here; the autoencoder stays
+    products in bfloat16 (docs/benchmarks.md measures the speed-up); the autoencoder stays
     float32, so the codes are decoded (and the motion written) at full precision.
     """
     for name, child in model.named_children():

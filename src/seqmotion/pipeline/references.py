@@ -3,9 +3,8 @@
 A text such as "now do it with the other hand" names neither the action nor the side: both
 come from the previous text, and the side is the opposite of the one it named. The paper's model
 has to infer that from the previous text's sentence embedding and the previous motion's codes;
-the shipped small model does not learn the flip (it follows an explicit side about 80% of the
-time, but "the other hand" lands on either side about equally often; see docs/generation.md and
-docs/training.md). So by default the pipeline rewrites a *pure* side reference into the previous
+a small model may not learn the flip reliably (docs/generation.md and docs/training.md measure
+how often the shipped one does). So by default the pipeline rewrites a *pure* side reference into the previous
 text with its sides swapped:
 
     "a woman touches her head with the left hand" -> "now the other hand"

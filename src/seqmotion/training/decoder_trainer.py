@@ -12,14 +12,12 @@ This stage retrains only the decoder, on real motion:
 * the encoder stays frozen, so every snippet code keeps its meaning and the generator, which
   produces those codes, is used unchanged;
 * the windows are cut from whole sequences (all segments of a sequence joined), so many of
-  them cross a text boundary, as generated motions do (45% of the built-in corpus's 48-frame
-  windows; the stage records the share);
+  them cross a text boundary, as generated motions do (the stage records the share);
 * the loss is :func:`~seqmotion.model.decoder_refinement_loss`: L1 reconstruction plus
   ``lambda_velocity`` times the L1 between frame-to-frame changes;
 * with ``generated_weight`` > 0 the same loss is also taken on training pairs decoded from the
   frozen generator's own codes. The generator stage tuned its decoder to those codes, and
-  refining on the encoder's codes of real motion alone lost that (FID 0.43 -> 0.66 on the
-  shipped model; 0.53 with this term, docs/training.md).
+  refining on the encoder's codes of real motion alone lost that (docs/training.md measures it).
 
 It writes ``decoder.safetensors``, which the pipeline loads over the generator's decoder. The
 file records the SHA-256 of the ``generator.safetensors`` it started from, so a generator
