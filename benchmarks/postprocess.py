@@ -38,7 +38,6 @@ def main() -> None:
 
     def configure(variant: str) -> None:
         pipe.onto_skeleton = project if variant != "raw" else (lambda joints: np.asarray(joints, dtype=np.float32))
-        pipe.foot_lock = variant in ("+ foot lock", "+ text check")
         pipe._vocabulary_checker = checker if variant == "+ text check" else None
 
     variants = ("raw", "+ skeleton", "+ foot lock", "+ text check")
@@ -51,7 +50,8 @@ def main() -> None:
             for variant in variants:
                 configure(variant)
                 started = time.perf_counter()
-                options = GenerationOptions(seed=0, num_samples=batch)
+                options = GenerationOptions(seed=0, num_samples=batch,
+                                            foot_lock=variant in ("+ foot lock", "+ text check"))
                 motions = pipe(list(TEXTS), [SECONDS] * len(TEXTS), options).motions
                 best[variant] = min(best[variant], time.perf_counter() - started)
         frames = batch * motions[0].num_frames

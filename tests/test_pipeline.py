@@ -202,6 +202,7 @@ def test_bad_pipeline_input(pipe, recorder, texts, durations, message) -> None:
     ("slerp", "yes", "slerp must be True or False, got 'yes'"),
     ("linear_slerp", 0, "linear_slerp must be True or False, got 0"),
     ("resolve_references", None, "resolve_references must be True or False, got None"),
+    ("foot_lock", 1, "foot_lock must be True or False, got 1"),
 ])
 def test_bad_generation_options_say_which_field_and_why(field, value, message) -> None:
     with pytest.raises(InputError, match=message):
@@ -214,7 +215,8 @@ def test_generation_options_defaults_and_normalised_values() -> None:
     options = GenerationOptions()
     assert (options.seed, options.num_samples, options.temperature, options.decoding) == (0, 1, DEFAULT_TEMPERATURE,
                                                                                            "joint")
-    assert (options.slerp, options.linear_slerp, options.resolve_references) == (False, False, True)
+    assert (options.slerp, options.linear_slerp, options.resolve_references, options.foot_lock) == (
+        False, False, True, True)
     # numpy scalars are accepted and stored as Python numbers; the extremes are in range.
     exact = GenerationOptions(seed=np.int64(7), num_samples=np.int32(MAX_NUM_SAMPLES), temperature=np.float32(0.5))
     assert type(exact.seed) is int and type(exact.num_samples) is int and type(exact.temperature) is float
@@ -356,6 +358,10 @@ def test_frames_and_spans_follow_the_durations(pipe) -> None:
 
     expected = lock_feet(pipe.onto_skeleton(recovered), motion.features)[0]
     np.testing.assert_allclose(motion.joints, expected, atol=1e-5)
+    # foot_lock=False leaves the feet as projected; the features are the same either way.
+    unlocked = pipe(list(TEXTS), [4, 3, 1.1], GenerationOptions(seed=0, foot_lock=False)).motions[0]
+    np.testing.assert_array_equal(unlocked.features, motion.features)
+    np.testing.assert_allclose(unlocked.joints, pipe.onto_skeleton(recovered), atol=1e-5)
 
 
 def test_segments_are_autoregressive_over_the_texts(pipe, recorder) -> None:

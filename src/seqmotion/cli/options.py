@@ -84,6 +84,8 @@ def add_generation_options(parser: argparse.ArgumentParser, decoding: Decoding =
     parser.add_argument("--no-resolve-references", action="store_true",
                         help="give the model a text that only asks for the other side ('now with the other hand') "
                         "as it is, instead of the previous text with its sides swapped")
+    parser.add_argument("--no-foot-lock", action="store_true",
+                        help="leave planted feet as generated instead of holding them still")
 
 
 def generation_options(args: argparse.Namespace, linear_slerp: bool = False) -> GenerationOptions:
@@ -91,7 +93,7 @@ def generation_options(args: argparse.Namespace, linear_slerp: bool = False) -> 
     return GenerationOptions(seed=args.seed, num_samples=getattr(args, "num_samples", 1),
                              temperature=args.temperature, decoding=args.decoding, slerp=args.slerp,
                              linear_slerp=linear_slerp and args.slerp,
-                             resolve_references=not args.no_resolve_references)
+                             resolve_references=not args.no_resolve_references, foot_lock=not args.no_foot_lock)
 
 
 def add_refined_decoder(parser: argparse.ArgumentParser) -> None:

@@ -63,6 +63,8 @@ class GenerationOptions:
       included (:mod:`seqmotion.pipeline.slerp`).
     * ``resolve_references``: generate a text that only asks for the other side ("now with the
       other hand") as the previous text with its sides swapped (:mod:`seqmotion.pipeline.references`).
+    * ``foot_lock``: hold planted feet still, using the model's predicted foot contacts
+      (:mod:`seqmotion.pipeline.foot_lock`); it changes the joints only, never the features.
     """
 
     seed: int | None = 0
@@ -72,6 +74,7 @@ class GenerationOptions:
     slerp: bool = False
     linear_slerp: bool = False
     resolve_references: bool = True
+    foot_lock: bool = True
 
     def __post_init__(self) -> None:
         if self.seed is not None:
@@ -83,7 +86,7 @@ class GenerationOptions:
         object.__setattr__(self, "temperature", check_temperature(self.temperature))
         if self.decoding not in DECODINGS:
             raise InputError(f"decoding must be one of {', '.join(DECODINGS)}, got {self.decoding!r}")
-        for name in ("slerp", "linear_slerp", "resolve_references"):
+        for name in ("slerp", "linear_slerp", "resolve_references", "foot_lock"):
             _check_flag(name, getattr(self, name))
         if self.linear_slerp and not self.slerp:
             raise InputError("linear_slerp changes how slerp interpolates; it needs slerp=True")

@@ -78,7 +78,7 @@ class SequentialMotionPipeline:
 
     def __init__(self, model: SequentialMotionGenerator, normalizer: Normalizer,
                  length_estimator: LengthEstimator | None = None, refined_decoder: bool = False,
-                 vocabulary: ActionVocabulary | None = None, foot_lock: bool = True) -> None:
+                 vocabulary: ActionVocabulary | None = None) -> None:
         if model.text_features is None:
             raise InputError("the generator has no text features attached (attach_text_features)")
         self.model = model.eval()
@@ -91,8 +91,6 @@ class SequentialMotionPipeline:
         self.fps = skeleton.FPS
         # The one rigid skeleton every output of this model is projected onto (module docstring).
         self.rest_offsets = rest_offsets_of(normalizer)
-        # Hold planted feet still using the predicted foot contacts (pipeline.foot_lock).
-        self.foot_lock = bool(foot_lock)
         # The unknown-text check (pipeline.vocabulary) is calibrated on MiniLM sentence features,
         # so it runs only for models whose global text encoder is that MiniLM.
         self.vocabulary = vocabulary
@@ -108,13 +106,12 @@ class SequentialMotionPipeline:
                         quantize: Quantization | None = None, text_features: FrozenTextFeatureCache | None = None,
                         clip_source: str | os.PathLike[str] = CLIP_DEFAULT_SOURCE,
                         glove_dir: str | os.PathLike[str] | None = None,
-                        refined_decoder: bool = True, foot_lock: bool = True) -> SequentialMotionPipeline:
+                        refined_decoder: bool = True) -> SequentialMotionPipeline:
         """Load a model folder (``"default"``: the shipped model; see :mod:`seqmotion.modelio.pretrained`).
 
         A folder with a refined decoder (``seqmotion train decoder``; the shipped model has none)
         decodes with it; ``refined_decoder=False`` keeps the generator stage's own decoder, the
-        paper's model (docs/training.md measures both). ``foot_lock=False`` leaves planted feet
-        as generated instead of holding them still (:mod:`seqmotion.pipeline.foot_lock`).
+        paper's model (docs/training.md measures both).
 
         ``device`` is ``"auto"`` (CUDA if available), ``"cpu"`` or ``"cuda[:i]"``.
         ``quantize="int8"`` applies int8 dynamic quantisation (CPU only); ``"bf16"`` runs
@@ -157,7 +154,7 @@ class SequentialMotionPipeline:
         log.info("loaded %s (%s preset sizes, mode %s) on %s%s in %.1f s", folder, _preset_name(config), config.mode,
                  target, f" with {quantize} weights" if quantize else "", time.perf_counter() - started)
         return cls(generator, normalizer, estimator, refined_decoder=refined is not None,
-                   vocabulary=ActionVocabulary.load(folder), foot_lock=foot_lock)
+                   vocabulary=ActionVocabulary.load(folder))
 
     # Generation ----------------------------------------------------------------------------
 
@@ -181,7 +178,7 @@ class SequentialMotionPipeline:
         per_sample = [[segments[a:b] for a, b in itertools.pairwise(bounds)] for segments in stream.segments]
         features = [np.concatenate(segments).astype(np.float32) for segments in stream.segments]
         joints = [self.onto_skeleton(j) for j in recover_joints(features)]
-        if self.foot_lock:
+        if options.foot_lock:
             joints = [lock_feet(j, f)[0].astype(np.float32) for j, f in zip(joints, features, strict=True)]
         warnings = self.text_warnings([item.text for item in items], [item.seconds for item in items])
         motions = tuple(self._assemble(items, segments, f, j, stream, b, warnings)

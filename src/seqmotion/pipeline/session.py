@@ -169,7 +169,7 @@ class GenerationSession:
         end_frame = start_frame + len(features)
         # Projected after the root bookkeeping: the projection keeps the pelvis where it is.
         joints = self.pipeline.onto_skeleton(joints)
-        if self.pipeline.foot_lock:
+        if self.options.foot_lock:
             joints, feet = lock_feet(joints, features, self._feet)
             joints = joints.astype(np.float32)
             if advance:
