@@ -109,3 +109,24 @@ def test_shipped_output_has_one_skeleton_and_the_bvh_agrees(shipped_motion):
     assert (lengths.std(axis=0) / lengths.mean(axis=0)).max() <= 0.005
     bvh = joints_to_bvh_motion(shipped_motion.joints).joint_positions()
     assert np.linalg.norm(bvh - joints, axis=-1).max() < 1e-3
+
+
+def test_a_gliding_figure_is_not_held_and_its_legs_stay_under_it():
+    # The whole body travels 3 cm per frame with every contact on: no foot can be planted there.
+    joints, features = sliding_stance(frames=60, slide=0.03)
+    locked, _ = lock_feet(joints, features)
+    correction = np.linalg.norm((locked - joints)[:, _J["left_foot"]][:, [0, 2]], axis=-1)
+    assert correction.max() <= 0.15 + 1e-9  # never held farther than MAX_HOLD_M
+    # The ankles stay near the floor instead of being pulled up towards a point left behind.
+    assert np.abs(locked[:, _J["left_ankle"], 1] - joints[:, _J["left_ankle"], 1]).max() < 0.05
+    np.testing.assert_allclose(bone_lengths(locked), bone_lengths(joints), atol=1e-9)
+
+
+def test_any_split_of_a_glide_locks_like_the_whole_motion():
+    joints, features = sliding_stance(frames=40, slide=0.03)
+    features[25:31, 259:261] = 0.0  # and the left foot lifts for a while
+    whole, _ = lock_feet(joints, features)
+    for cut in range(1, 40):
+        first, state = lock_feet(joints[:cut], features[:cut])
+        second, _ = lock_feet(joints[cut:], features[cut:], state)
+        np.testing.assert_allclose(np.concatenate([first, second]), whole, atol=1e-12, err_msg=f"cut {cut}")

@@ -5,7 +5,8 @@ HumanML3D's velocity-and-height labels, predicted by the network like every othe
 foot whose heel or toe contact is on is *planted*; while planted its horizontal position should
 not change, but generated motion lets it slide. :func:`lock_feet` holds each planted foot where
 it was at the first planted frame, fades the correction out over ``blend`` frames after it
-lifts, and re-solves the leg with two-bone IK (hip fixed, knee in the plane the generated knee
+lifts (or when holding it would pull it more than :data:`MAX_HOLD_M` from where it is
+generated), and re-solves the leg with two-bone IK (hip fixed, knee in the plane the generated knee
 chose), so bone lengths stay exactly what they were. Only an upright body's feet are held (a
 seated or crouching figure's feet move with the pose). It only looks back, so a streaming session
 locks piece by piece with the same result. Heights are left as generated: the contacts say when
@@ -30,6 +31,10 @@ CONTACT_THRESHOLD = 0.5
 DEFAULT_BLEND_FRAMES = 3
 # Pelvis height (m) above which the body counts as upright (standing, walking, running).
 UPRIGHT_MIN_PELVIS_M = 0.72
+# The farthest (m) a planted foot is held from where it is generated. Skating of a planted foot
+# is a few centimetres per step; more is a figure gliding with its contacts on (the whole body
+# travels without stepping), and holding its feet would stretch the legs behind it.
+MAX_HOLD_M = 0.15
 
 
 def _two_bone(hip: np.ndarray, knee: np.ndarray, target: np.ndarray, thigh: float, shin: float
@@ -56,28 +61,51 @@ def _two_bone(hip: np.ndarray, knee: np.ndarray, target: np.ndarray, thigh: floa
     return new_knee, hip + distance * axis
 
 
-def _fade_out(offset: np.ndarray, first: int, stop: int, fade: np.ndarray, left: int, blend: int) -> int:
-    """Write the fading correction into ``offset[first:stop]``; returns the frames of fade still left.
-
-    The correction of the last planted frame shrinks by 1/(blend+1) per free frame.
-    """
-    count = min(left, stop - first)
-    if count > 0:
-        offset[first:first + count] = fade * ((left - np.arange(count)) / (blend + 1))[:, None]
-    return left - max(count, 0)
-
-
 @dataclasses.dataclass(frozen=True)
 class FootLockState:
     """Where each foot is held, carried from one piece of a streamed motion to the next.
 
-    Per side (left, right): the held horizontal toe position (None when the foot is free) and
-    the correction still fading out after the foot lifted, with its remaining frames.
+    Per side (left, right): the held horizontal toe position (None when the foot is free), the
+    correction still fading out after the foot lifted or was let go, with its remaining frames,
+    and how many more frames a foot that was let go stays free.
     """
 
     anchors: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
     fading: tuple[np.ndarray, np.ndarray] = (np.zeros(2), np.zeros(2))
     fade_left: tuple[int, int] = (0, 0)
+    hold_off: tuple[int, int] = (0, 0)
+
+
+def _foot_offsets(toe_xz: np.ndarray, planted: np.ndarray, anchor: np.ndarray | None, fade: np.ndarray,
+                  left: int, hold_off: int, blend: int
+                  ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, int, int]:
+    """Horizontal correction (T, 2) of one foot, frame by frame, and the state after the last frame.
+
+    A planted foot is held where it is shown at its first planted frame (its fading correction
+    included, so it does not jump); once it lifts, its last correction fades by 1/(blend+1) per
+    frame. A hold that would pull the foot more than :data:`MAX_HOLD_M` from where it is
+    generated is let go the same way, and the foot stays free until that correction has faded:
+    the figure is gliding (it travels with its contacts on), and holding the foot would stretch
+    the leg towards a point the body has left behind.
+    """
+    offset = np.zeros((len(toe_xz), 2))
+    for t in range(len(toe_xz)):
+        if anchor is not None and not planted[t]:
+            anchor, left = None, blend  # lifted: the last held correction fades from here
+        if anchor is None and planted[t] and hold_off == 0:
+            anchor = toe_xz[t] + (fade * (left / (blend + 1)) if left else 0.0)
+            left = 0
+        if anchor is not None:
+            held = anchor - toe_xz[t]
+            if np.hypot(held[0], held[1]) <= MAX_HOLD_M:
+                offset[t] = fade = held
+                continue
+            anchor, left, hold_off = None, blend, blend  # gliding: let go of the last correction it held
+        if left > 0:
+            offset[t] = fade * (left / (blend + 1))
+            left -= 1
+        hold_off = max(hold_off - 1, 0)
+    return offset, anchor, fade, left, hold_off
 
 
 def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | None = None,
@@ -104,33 +132,12 @@ def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | N
     upright = joints[:, _J["pelvis"], 1] >= UPRIGHT_MIN_PELVIS_M
     out = joints.copy()
     anchors, fading, fade_left = list(state.anchors), list(state.fading), list(state.fade_left)
+    hold_off = list(state.hold_off)
     for side, (hip, knee, ankle, toe, channels) in enumerate(_LEGS.values()):
         planted = (contacts[:, channels[0]] | contacts[:, channels[1]]) & upright
         toe_xz = joints[:, toe][:, [0, 2]]
-        offset = np.zeros((len(joints), 2))
-        anchor, fade, left = anchors[side], fading[side], fade_left[side]
-
-        free_from = 0
-        edges = np.diff(np.concatenate(([0], planted.astype(np.int8), [0])))
-        for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-            if anchor is not None and start > 0:
-                # The foot lifted at the start of this piece (the previous piece ended planted).
-                left = blend
-                anchor = None
-            left = _fade_out(offset, free_from, start, fade, left, blend)
-            if anchor is None:
-                # Held where it is shown now, including a correction still fading: no jump.
-                shown = toe_xz[start] + (fade * left / (blend + 1) if left else 0.0)
-                anchor, left = np.array(shown, dtype=np.float64), 0
-            offset[start:end] = anchor - toe_xz[start:end]
-            fade = anchor - toe_xz[end - 1]
-            if end < len(joints):
-                anchor, left = None, blend
-            free_from = end
-        if anchor is not None and free_from == 0 and len(joints) and not planted[0]:
-            anchor, left = None, blend  # planted at the end of the previous piece, free from this one's start
-        left = _fade_out(offset, free_from, len(joints), fade, left, blend)
-        anchors[side], fading[side], fade_left[side] = anchor, fade, left
+        offset, anchors[side], fading[side], fade_left[side], hold_off[side] = _foot_offsets(
+            toe_xz, planted, anchors[side], fading[side], fade_left[side], hold_off[side], blend)
         if not offset.any():
             continue
         shift = np.zeros((len(joints), 3))
@@ -141,4 +148,4 @@ def lock_feet(joints: np.ndarray, features: np.ndarray, state: FootLockState | N
         out[:, knee] = new_knee
         out[:, toe] = new_ankle + (joints[:, toe] - joints[:, ankle])
         out[:, ankle] = new_ankle
-    return out, FootLockState(tuple(anchors), tuple(fading), tuple(fade_left))  # type: ignore[arg-type]
+    return out, FootLockState(tuple(anchors), tuple(fading), tuple(fade_left), tuple(hold_off))  # type: ignore[arg-type]
