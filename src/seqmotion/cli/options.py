@@ -21,6 +21,16 @@ def positive_int(text: str) -> int:
     return value
 
 
+def non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from exc
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
 def add_seed(parser: argparse.ArgumentParser, default: int = 0) -> None:
     parser.add_argument("--seed", type=int, default=default, help=f"random seed (default {default})")
 
@@ -46,19 +56,9 @@ def add_threads(parser: argparse.ArgumentParser) -> None:
 
 def add_label_seeds(parser: argparse.ArgumentParser) -> None:
     """``--label-seeds N``: seeds of the label-following table (0 skips it)."""
-    parser.add_argument("--label-seeds", type=_non_negative_int, default=5, metavar="N",
+    parser.add_argument("--label-seeds", type=non_negative_int, default=5, metavar="N",
                         help="on labelled data (the built-in corpus): seeds over which every test sequence is "
                         "generated whole for the label-following table (default 5; 0 skips it)")
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from exc
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
 
 
 def add_generation_options(parser: argparse.ArgumentParser, decoding: Decoding = "joint",

@@ -20,20 +20,18 @@ import dataclasses
 from pathlib import Path
 from typing import get_args
 
-from seqmotion.cli.options import add_device, add_output, add_seed, add_threads, add_word_features, positive_int
+from seqmotion.cli.options import (
+    add_device,
+    add_output,
+    add_seed,
+    add_threads,
+    add_word_features,
+    non_negative_int,
+    positive_int,
+)
 from seqmotion.errors import InputError
 from seqmotion.model.config import PRESET_NAMES, Mode, ModelConfig
 from seqmotion.training.config import STAGES, StageTrainConfig, train_preset
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from exc
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
-    return value
 
 
 def _non_negative_float(text: str) -> float:
@@ -72,7 +70,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--epochs", type=positive_int, default=None, metavar="N",
                         help="number of epochs (generator: cap on the total number of curriculum sub-epochs)")
     add_seed(parser)
-    parser.add_argument("--workers", type=_non_negative_int, default=0, metavar="N",
+    parser.add_argument("--workers", type=non_negative_int, default=0, metavar="N",
                         help="data-loading worker processes (default 0: load in the training process)")
     add_threads(parser)
     parser.add_argument("--tensorboard", action="store_true", help="also log to TensorBoard (OUT/logs/tensorboard)")
