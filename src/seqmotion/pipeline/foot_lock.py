@@ -88,23 +88,36 @@ def _foot_offsets(toe_xz: np.ndarray, planted: np.ndarray, anchor: np.ndarray | 
     the figure is gliding (it travels with its contacts on), and holding the foot would stretch
     the leg towards a point the body has left behind.
     """
-    offset = np.zeros((len(toe_xz), 2))
-    for t in range(len(toe_xz)):
-        if anchor is not None and not planted[t]:
-            anchor, left = None, blend  # lifted: the last held correction fades from here
-        if anchor is None and planted[t] and hold_off == 0:
-            anchor = toe_xz[t] + (fade * (left / (blend + 1)) if left else 0.0)
-            left = 0
-        if anchor is not None:
-            held = anchor - toe_xz[t]
-            if np.hypot(held[0], held[1]) <= MAX_HOLD_M:
-                offset[t] = fade = held
+    # Plain Python floats: this runs once per frame and foot, and numpy's per-call overhead on
+    # 2-vectors would cost more than the generation of a large batch.
+    xs, zs = toe_xz[:, 0].tolist(), toe_xz[:, 1].tolist()
+    down = planted.tolist()
+    ax, az = (None, None) if anchor is None else (float(anchor[0]), float(anchor[1]))
+    fx, fz = float(fade[0]), float(fade[1])
+    out: list[tuple[float, float]] = []
+    for x, z, is_down in zip(xs, zs, down, strict=True):
+        if ax is not None and not is_down:
+            ax, left = None, blend  # lifted: the last held correction fades from here
+        if ax is None and is_down and hold_off == 0:
+            share = left / (blend + 1) if left else 0.0
+            ax, az, left = x + fx * share, z + fz * share, 0
+        if ax is not None:
+            hx, hz = ax - x, az - z
+            if hx * hx + hz * hz <= MAX_HOLD_M * MAX_HOLD_M:
+                fx, fz = hx, hz
+                out.append((hx, hz))
                 continue
-            anchor, left, hold_off = None, blend, blend  # gliding: let go of the last correction it held
+            ax, left, hold_off = None, blend, blend  # gliding: let go of the last correction it held
         if left > 0:
-            offset[t] = fade * (left / (blend + 1))
+            share = left / (blend + 1)
+            out.append((fx * share, fz * share))
             left -= 1
+        else:
+            out.append((0.0, 0.0))
         hold_off = max(hold_off - 1, 0)
+    offset = np.array(out, dtype=np.float64).reshape(len(xs), 2)
+    anchor = None if ax is None else np.array([ax, az])
+    fade = np.array([fx, fz])
     return offset, anchor, fade, left, hold_off
 
 
