@@ -7,6 +7,7 @@ import torch
 
 from seqmotion.errors import InputError
 from seqmotion.model import ModelConfig, MotionAutoencoder, autoencoder_loss
+from seqmotion.model.losses import root_path_loss
 
 
 @pytest.fixture()
@@ -71,18 +72,23 @@ def test_window_loss_terms_and_training_reduce_it() -> None:
     t = torch.linspace(0, 3, 24)[None, :, None]
     windows = torch.sin(t * torch.randn(8, 1, 3) + torch.randn(8, 1, 3)) @ torch.randn(3, 263) * 0.5
     out = ae(windows)
-    losses = autoencoder_loss(windows, out, cfg.ae_lambda_sparsity, cfg.ae_lambda_smooth)
+    losses = autoencoder_loss(windows, out, cfg.ae_lambda_sparsity, cfg.ae_lambda_smooth, cfg.lambda_root_path)
     assert torch.isclose(losses.reconstruction, (out.reconstruction - windows).abs().mean())
     assert torch.isclose(losses.sparsity, out.codes.abs().mean())
     assert torch.isclose(losses.smoothness, (out.codes[:, 1:] - out.codes[:, :-1]).abs().mean())
     expected_total = losses.reconstruction + 0.001 * losses.sparsity + 0.001 * losses.smoothness
     assert torch.isclose(losses.total, expected_total)
-    assert set(losses.as_floats()) == {"ae_total", "ae_reconstruction", "ae_sparsity", "ae_smoothness"}
+    assert set(losses.as_floats()) == {"ae_total", "ae_reconstruction", "ae_sparsity", "ae_smoothness",
+                                       "ae_root_path"}
+    # The root path term is logged when off, and weighted into the total when on.
+    assert torch.isclose(losses.root_path, root_path_loss(out.reconstruction, windows))
+    weighted = autoencoder_loss(windows, out, cfg.ae_lambda_sparsity, cfg.ae_lambda_smooth, 2.0)
+    assert torch.isclose(weighted.total, expected_total + 2.0 * losses.root_path)
 
     optimiser = torch.optim.Adam(ae.parameters(), lr=3e-3)
     first = None
     for _ in range(40):
-        loss = autoencoder_loss(windows, ae(windows), 0.001, 0.001).total
+        loss = autoencoder_loss(windows, ae(windows), 0.001, 0.001, 0.0).total
         first = loss.item() if first is None else first
         optimiser.zero_grad()
         loss.backward()

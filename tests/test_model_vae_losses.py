@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 import torch
+from torch import nn
 
 from seqmotion.model import ModelConfig
 from seqmotion.model.losses import (
@@ -14,6 +15,7 @@ from seqmotion.model.losses import (
     generator_losses,
     loss_weights,
     masked_smooth_l1,
+    root_path_loss,
     transition_loss,
 )
 from seqmotion.model.vae import TemporalVAE, reparameterize
@@ -87,22 +89,27 @@ def test_transition_loss_is_zero_only_for_matching_frames() -> None:
 def test_loss_weights_of_equation_6() -> None:
     cfg = ModelConfig.preset("tiny")
     one = torch.tensor(1.0)
-    terms = {"code": one, "motion": 2 * one, "kl": 3 * one, "transition": 4 * one}
-    assert loss_weights(cfg) == {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1}
+    terms = {"code": one, "motion": 2 * one, "kl": 3 * one, "transition": 4 * one, "root_path": 5 * one}
+    # The paper's weights: the root path term (ours) is off.
+    assert loss_weights(cfg) == {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0}
     losses = combine_losses(terms, loss_weights(cfg))
     assert torch.isclose(losses.total, torch.tensor(1 + 2 + 0.01 * 3 + 0.1 * 4))
     no_trans = combine_losses(terms, loss_weights(dataclasses.replace(cfg, lambda_trans=0.0)))
     assert torch.isclose(no_trans.total, torch.tensor(3.03))
     assert losses.as_floats()["loss_transition"] == 4.0
+    with_path = combine_losses(terms, loss_weights(dataclasses.replace(cfg, lambda_root_path=0.5)))
+    assert torch.isclose(with_path.total, losses.total + 2.5)
+    assert with_path.as_floats()["loss_root_path"] == 5.0
 
 
 def test_combine_losses_refuses_a_missing_or_unknown_term() -> None:
     one = torch.tensor(1.0)
-    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1}
-    with pytest.raises(ValueError, match=r"Eq\. 6 has the terms"):
-        combine_losses({"code": one, "motion": one, "kl": one}, weights)
-    with pytest.raises(ValueError, match=r"Eq\. 6 has the terms"):
-        combine_losses({"code": one, "motion": one, "kl": one, "transition": one, "extra": one}, weights)
+    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0}
+    with pytest.raises(ValueError, match=r"the generator loss has the terms"):
+        combine_losses({"code": one, "motion": one, "kl": one, "transition": one}, weights)
+    with pytest.raises(ValueError, match=r"the generator loss has the terms"):
+        combine_losses({"code": one, "motion": one, "kl": one, "transition": one, "root_path": one, "extra": one},
+                       weights)
 
 
 def test_generator_losses_assemble_equation_6_from_masked_terms() -> None:
@@ -111,10 +118,61 @@ def test_generator_losses_assemble_equation_6_from_masked_terms() -> None:
     motion, target_motion = torch.zeros(2, 12, 5), torch.full((2, 12, 5), 0.5)
     frame_valid = torch.ones(2, 12, dtype=torch.bool)
     same = (torch.zeros(2, 3, 6), torch.zeros(2, 3, 6))
-    weights = {"code": 1.0, "motion": 2.0, "kl": 0.5, "transition": 0.1}
+    weights = {"code": 1.0, "motion": 2.0, "kl": 0.5, "transition": 0.1, "root_path": 0.0}
     losses = generator_losses(codes, target, code_valid, motion, target_motion, frame_valid, same, same,
                               torch.tensor(0.3), weights)
     # SmoothL1 of 1 is 0.5 (masked entries ignored), of 0.5 is 0.125; the KL of equal Gaussians is 0.
     assert torch.isclose(losses.code, torch.tensor(0.5)) and torch.isclose(losses.motion, torch.tensor(0.125))
     assert float(losses.kl) == 0.0
     assert torch.isclose(losses.total, torch.tensor(0.5 + 2 * 0.125 + 0.1 * 0.3))
+
+
+def test_root_path_loss_sees_a_shrunk_turn_that_the_per_frame_loss_barely_sees() -> None:
+    # A 1.2 s turn: the yaw velocity channel (0) is 2 (normalised) on 24 of 96 frames.
+    target = torch.zeros(1, 96, 263)
+    target[0, 36:60, 0] = 2.0
+    shrunk = target.clone()
+    shrunk[0, 36:60, 0] = 1.0  # the same turn, half as far
+    per_frame = float(nn.functional.l1_loss(shrunk, target))
+    path = float(root_path_loss(shrunk, target))
+    assert per_frame < 0.001  # one channel of 263 on a quarter of the frames
+    # The summed error reaches 24 x 1 over the turn's last frame and stays for the 24-frame span.
+    assert path > 50 * per_frame
+    assert float(root_path_loss(target, target)) == 0.0
+    # Only the root velocity channels count: a joint channel's error is not a path error.
+    other = target.clone()
+    other[0, :, 10] += 1.0
+    assert float(root_path_loss(other, target)) == 0.0
+
+
+def test_root_path_loss_ignores_padding_and_sums_a_constant_drift_up_to_the_span() -> None:
+    target = torch.zeros(2, 48, 263)
+    drift = target.clone()
+    drift[..., 1] = 0.1  # a constant sideways velocity error
+    valid = torch.ones(2, 48, dtype=torch.bool)
+    # Running sums of 0.1 per frame: 0.1 * (t + 1) until the 24-frame span, then 2.4; / 24, / 3 channels.
+    expected = sum(min(t + 1, 24) * 0.1 for t in range(48)) / 48 / 24 / 3
+    assert torch.isclose(root_path_loss(drift, target, valid), torch.tensor(expected), rtol=1e-5)
+    padded = drift.clone()
+    padded[1, 24:] = 100.0  # garbage past the second sample's length
+    valid[1, 24:] = False
+    kept = sum(min(t + 1, 24) * 0.1 for t in range(48)) + sum((t + 1) * 0.1 for t in range(24))
+    assert torch.isclose(root_path_loss(padded, target, valid), torch.tensor(kept / 72 / 24 / 3), rtol=1e-5)
+
+
+def test_generator_losses_add_the_root_path_term_only_when_weighted() -> None:
+    codes = torch.zeros(1, 3, 4)
+    code_valid = torch.ones(1, 3, dtype=torch.bool)
+    motion, target_motion = torch.zeros(1, 12, 263), torch.zeros(1, 12, 263)
+    target_motion[..., 0] = 1.0
+    frame_valid = torch.ones(1, 12, dtype=torch.bool)
+    same = (torch.zeros(1, 3, 6), torch.zeros(1, 3, 6))
+    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0}
+    off = generator_losses(codes, codes, code_valid, motion, target_motion, frame_valid, same, same,
+                           torch.tensor(0.0), weights)
+    on = generator_losses(codes, codes, code_valid, motion, target_motion, frame_valid, same, same,
+                          torch.tensor(0.0), {**weights, "root_path": 2.0})
+    assert float(off.root_path) == 0.0  # not computed when off
+    expected = root_path_loss(motion, target_motion, frame_valid)
+    assert torch.isclose(on.root_path, expected) and float(expected) > 0
+    assert torch.isclose(on.total, off.total + 2.0 * expected)

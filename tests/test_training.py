@@ -748,7 +748,10 @@ def test_decoder_refinement_loss_scores_flicker_that_l1_reconstruction_misses() 
     assert a.reconstruction.item() == pytest.approx(0.05) and b.reconstruction.item() == pytest.approx(0.05)
     assert a.velocity.item() == pytest.approx(0.1) and b.velocity.item() == pytest.approx(0.0, abs=1e-7)
     assert a.total.item() == pytest.approx(0.05 + 2 * 0.1)
-    assert set(a.as_floats()) == {"decoder_total", "decoder_reconstruction", "decoder_velocity"}
+    assert set(a.as_floats()) == {"decoder_total", "decoder_reconstruction", "decoder_velocity", "decoder_root_path"}
+    # The root path term (the 3 root velocity channels here) is weighted in only when asked for.
+    c = decoder_refinement_loss(still, offset, lambda_velocity=2.0, lambda_root_path=3.0)
+    assert c.root_path.item() > 0 and c.total.item() == pytest.approx(b.total.item() + 3 * c.root_path.item())
     with pytest.raises(InputError, match="windows"):
         decoder_refinement_loss(still[:, :1], still[:, :1], 1.0)
 

@@ -113,6 +113,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: the posterior sees the target travelling and turning s times as fast, "
                                 "s drawn in [1/F, F] per segment, so the decoder takes distance and angle from "
                                 "the text (default 1: off; docs/training.md)")
+    extension.add_argument("--lambda-root-path", type=_non_negative_float, default=None, metavar="X",
+                           help="weight of the root path loss (the root's heading and travel error summed over "
+                                "1.2 s) in every stage's motion reconstruction; without it turns come out "
+                                "shrunk (default 0, the paper; pass the same value to every stage; "
+                                "docs/training.md)")
     extension.add_argument("--max-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: at most N sub-epochs per curriculum stage (small preset 4)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
@@ -140,6 +145,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--prior-path-scope", args.prior_path_scope is not None),
                                    ("--posterior-mirror", args.posterior_mirror is not None),
                                    ("--posterior-travel-scale", args.posterior_travel_scale is not None),
+                                   ("--lambda-root-path", args.lambda_root_path is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words),
                                    ("--extra-data", bool(args.extra_data))) if on]
@@ -177,6 +183,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["posterior_mirror_ratio"] = args.posterior_mirror
     if args.posterior_travel_scale is not None:
         changes["posterior_travel_scale"] = args.posterior_travel_scale
+    if args.lambda_root_path is not None:
+        changes["lambda_root_path"] = args.lambda_root_path
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.fusion_previous_words:
@@ -223,6 +231,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--prior-path-scope", args.prior_path_scope),
                         ("--posterior-mirror", args.posterior_mirror),
                         ("--posterior-travel-scale", args.posterior_travel_scale),
+                        ("--lambda-root-path", args.lambda_root_path),
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),

@@ -34,6 +34,7 @@ from torch import nn
 from seqmotion.errors import InputError
 from seqmotion.model.config import ModelConfig
 from seqmotion.model.layers import length_mask, xavier_init_
+from seqmotion.model.losses import root_path_loss
 
 _NEGATIVE_SLOPE = 0.2
 
@@ -140,6 +141,7 @@ class AutoencoderLosses:
     reconstruction: torch.Tensor
     sparsity: torch.Tensor
     smoothness: torch.Tensor
+    root_path: torch.Tensor
 
     def as_floats(self) -> dict[str, float]:
         """Plain numbers for logging."""
@@ -147,12 +149,14 @@ class AutoencoderLosses:
 
 
 def autoencoder_loss(
-    target: torch.Tensor, output: AutoencoderOutput, lambda_sparsity: float, lambda_smooth: float
+    target: torch.Tensor, output: AutoencoderOutput, lambda_sparsity: float, lambda_smooth: float,
+    lambda_root_path: float,
 ) -> AutoencoderLosses:
     """Window reconstruction loss of the autoencoder stage (T2M's ``DecompTrainerV3``).
 
-    L1(reconstruction, target) + λ_sparsity · mean|codes| + λ_smooth · L1(codes[t+1], codes[t]).
-    Windows are full (no padding), as in the official training.
+    L1(reconstruction, target) + λ_sparsity · mean|codes| + λ_smooth · L1(codes[t+1], codes[t]),
+    plus (ours; 0 in T2M) λ_root_path · :func:`~seqmotion.model.losses.root_path_loss`. Windows
+    are full (no padding), as in the official training.
     """
     reconstruction = nn.functional.l1_loss(output.reconstruction, target)
     sparsity = output.codes.abs().mean()
@@ -160,8 +164,12 @@ def autoencoder_loss(
         smoothness = nn.functional.l1_loss(output.codes[:, 1:], output.codes[:, :-1])
     else:
         smoothness = output.codes.new_zeros(())
+    root_path = root_path_loss(output.reconstruction, target)
     total = reconstruction + lambda_sparsity * sparsity + lambda_smooth * smoothness
-    return AutoencoderLosses(total=total, reconstruction=reconstruction, sparsity=sparsity, smoothness=smoothness)
+    if lambda_root_path > 0:
+        total = total + lambda_root_path * root_path
+    return AutoencoderLosses(total=total, reconstruction=reconstruction, sparsity=sparsity, smoothness=smoothness,
+                             root_path=root_path)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,6 +179,7 @@ class DecoderRefinementLosses:
     total: torch.Tensor
     reconstruction: torch.Tensor
     velocity: torch.Tensor
+    root_path: torch.Tensor
 
     def as_floats(self) -> dict[str, float]:
         """Plain numbers for logging."""
@@ -178,8 +187,10 @@ class DecoderRefinementLosses:
 
 
 def decoder_refinement_loss(target: torch.Tensor, reconstruction: torch.Tensor, lambda_velocity: float,
-                            lengths: torch.Tensor | None = None) -> DecoderRefinementLosses:
-    """L1(reconstruction, target) + λ_velocity · L1(Δreconstruction, Δtarget), Δ = frame-to-frame change.
+                            lengths: torch.Tensor | None = None,
+                            lambda_root_path: float = 0.0) -> DecoderRefinementLosses:
+    """L1(reconstruction, target) + λ_velocity · L1(Δreconstruction, Δtarget), Δ = frame-to-frame change,
+    + λ_root_path · :func:`~seqmotion.model.losses.root_path_loss` (the model config's weight).
 
     Both are (B, T, D) normalised motion, T >= 2. With ``lengths`` (B,) only each sample's first
     ``lengths`` frames count (and the changes between them); ``target`` may be longer than T.
@@ -198,8 +209,12 @@ def decoder_refinement_loss(target: torch.Tensor, reconstruction: torch.Tensor, 
         rec_loss = ((reconstruction - target).abs() * frames).sum() / (frames.sum() * width).clamp(min=1)
         change = (reconstruction.diff(dim=1) - target.diff(dim=1)).abs()
         velocity = (change * steps).sum() / (steps.sum() * width).clamp(min=1)
+    valid = None if lengths is None else length_mask(lengths.to(target.device), target.shape[1])
+    root_path = root_path_loss(reconstruction, target, valid)
     total = rec_loss + lambda_velocity * velocity
-    return DecoderRefinementLosses(total=total, reconstruction=rec_loss, velocity=velocity)
+    if lambda_root_path > 0:
+        total = total + lambda_root_path * root_path
+    return DecoderRefinementLosses(total=total, reconstruction=rec_loss, velocity=velocity, root_path=root_path)
 
 
 def _check_motion(features: torch.Tensor, config: ModelConfig) -> None:

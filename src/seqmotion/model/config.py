@@ -67,7 +67,7 @@ class ModelConfig(VersionedConfig):
         "fusion_previous_words": False, "prior_ratio": 0.0, "prior_path_scope": "all", "posterior_mirror_ratio": 0.0,
         "time_to_arrival": "remaining", "flip_backward_words": False, "first_query": "global",
         "attention_padding_mask": True, "curriculum_min_stage_items": 1, "validation_latent": "prior",
-        "posterior_travel_scale": 1.0,
+        "posterior_travel_scale": 1.0, "lambda_root_path": 0.0,
     })
 
     version: int = CONFIG_VERSION
@@ -121,6 +121,11 @@ class ModelConfig(VersionedConfig):
     lambda_trans: float = 0.1
     ae_lambda_sparsity: float = 0.001
     ae_lambda_smooth: float = 0.001
+    # Not in the paper (0 = off): weight of the root path loss (model.losses.root_path_loss: the
+    # error of the root's heading and travel summed over 1.2 s) in the autoencoder's, the
+    # generator's and the decoder refinement's motion reconstruction. Without it the per-frame
+    # L1 shrinks turns: the autoencoder gave back 180-degree turns as 45-60 degree ones.
+    lambda_root_path: float = 0.0
 
     # Training schedule that the trainer reads (teacher forcing, segmented training).
     teacher_forcing_ratio: float = 0.4

@@ -8,6 +8,9 @@ the plain L1 that Eq. 5 writes, all in normalised 263-d feature space, and the K
 KL(posterior || prior) summed over the latent dims and averaged over steps. Defaults: λ_code =
 λ_mot = 1, λ_KL = 0.01, λ_Trans = 0.1 ("LV1LT1LK001LA01").
 
+Not in the paper: a fifth term, λ_root_path · :func:`root_path_loss` on the decoded motion
+(``lambda_root_path``, 0 in the paper's recipe: the total is then Eq. 6 exactly).
+
 Deliberate change: padded steps / frames are left out by a mask, and every term is a mean over
 the real entries. The official code copies the target into the padded part (zero loss there) but
 still divides by the padded size, so short samples weigh less, and its KL includes padded steps.
@@ -42,6 +45,35 @@ def transition_loss(previous_last_frame: torch.Tensor, next_first_frame: torch.T
     return nn.functional.smooth_l1_loss(next_first_frame, previous_last_frame)
 
 
+# HumanML3D's root velocity channels: yaw velocity (0) and the x / z velocity in the root's frame (1, 2).
+ROOT_VELOCITY_CHANNELS = slice(0, 3)
+# The span the root path loss sums velocities over: the autoencoder's training window (1.2 s).
+ROOT_PATH_FRAMES = 24
+
+
+def root_path_loss(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor | None = None,
+                   span: int = ROOT_PATH_FRAMES) -> torch.Tensor:
+    """How far the root's heading and position drift over ``span`` frames: not in the paper.
+
+    L1 of the error of the root velocity channels summed over the last ``span`` frames (a running
+    window; shorter at the start), divided by ``span``, in normalised units, averaged over the
+    valid (B, T) frames. Why: a per-frame L1 over 263 channels gives the three root velocities
+    1% of the loss, and L1's median answer shrinks a rare, spiky channel: the yaw velocity of a
+    turn is non-zero on few frames, so the shipped autoencoder reconstructed 180-degree corpus
+    turns as 60-degree ones while per-frame errors stayed small. Errors summed over 1.2 s are
+    what a turn angle or a walked distance is made of, and their median is not zero in a turn.
+    """
+    error = prediction[..., ROOT_VELOCITY_CHANNELS] - target[..., ROOT_VELOCITY_CHANNELS]
+    if valid is not None:
+        error = error * valid[..., None].to(error.dtype)
+    running = error.cumsum(dim=1)
+    lagged = nn.functional.pad(running, (0, 0, span, 0))[:, : running.shape[1]]
+    per_position = (running - lagged).abs().mean(dim=-1) / span
+    if valid is None:
+        return per_position.mean()
+    return _masked_mean(per_position, valid)
+
+
 def _masked_mean(values: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
     weights = valid.to(values.dtype)
     return (values * weights).sum() / weights.sum().clamp_min(1.0)
@@ -49,35 +81,38 @@ def _masked_mean(values: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
 
 @dataclasses.dataclass(frozen=True)
 class GeneratorLosses:
-    """The four terms of Eq. 6 and their weighted sum (``total`` is what to backpropagate)."""
+    """The four terms of Eq. 6, our root path term and their weighted sum (``total`` is what to
+    backpropagate)."""
 
     total: torch.Tensor
     code: torch.Tensor
     motion: torch.Tensor
     kl: torch.Tensor
     transition: torch.Tensor
+    root_path: torch.Tensor
 
     def as_floats(self) -> dict[str, float]:
-        """Plain numbers for logging: loss, loss_code, loss_motion, loss_kl, loss_transition."""
+        """Plain numbers for logging: loss, loss_code, loss_motion, loss_kl, loss_transition, loss_root_path."""
         return {("loss" if f.name == "total" else f"loss_{f.name}"): float(getattr(self, f.name).detach())
                 for f in dataclasses.fields(self)}
 
 
 LossWeights = Mapping[str, float]
-"""λ of each term of Eq. 6 by name: ``code``, ``motion``, ``kl``, ``transition``."""
-LOSS_TERMS: tuple[str, ...] = ("code", "motion", "kl", "transition")
+"""λ of each term by name: Eq. 6's ``code``, ``motion``, ``kl``, ``transition``, and ``root_path``."""
+LOSS_TERMS: tuple[str, ...] = ("code", "motion", "kl", "transition", "root_path")
 
 
 def loss_weights(config: ModelConfig) -> dict[str, float]:
-    """The config's λ of every term of Eq. 6, as the one mapping the total is weighted with."""
+    """The config's λ of every term, as the one mapping the total is weighted with."""
     return {"code": config.lambda_code, "motion": config.lambda_motion, "kl": config.lambda_kl,
-            "transition": config.lambda_trans}
+            "transition": config.lambda_trans, "root_path": config.lambda_root_path}
 
 
 def combine_losses(terms: Mapping[str, torch.Tensor], weights: LossWeights) -> GeneratorLosses:
-    """Eq. 6: the weighted sum of the terms (summed in :data:`LOSS_TERMS` order)."""
+    """Eq. 6 (and the root path term): the weighted sum of the terms, in :data:`LOSS_TERMS` order."""
     if set(terms) != set(LOSS_TERMS) or set(weights) != set(LOSS_TERMS):
-        raise ValueError(f"Eq. 6 has the terms {LOSS_TERMS}; got {sorted(terms)} weighted by {sorted(weights)}")
+        raise ValueError(f"the generator loss has the terms {LOSS_TERMS}; got {sorted(terms)} "
+                         f"weighted by {sorted(weights)}")
     total = sum(weights[name] * terms[name] for name in LOSS_TERMS)
     return GeneratorLosses(total=total, **{name: terms[name] for name in LOSS_TERMS})
 
@@ -86,7 +121,7 @@ def generator_losses(codes: torch.Tensor, target_codes: torch.Tensor, code_valid
                      motion: torch.Tensor, target_motion: torch.Tensor, frame_valid: torch.Tensor,
                      posterior: tuple[torch.Tensor, torch.Tensor], prior: tuple[torch.Tensor, torch.Tensor],
                      transition: torch.Tensor, weights: LossWeights) -> GeneratorLosses:
-    """Every term of Eq. 6 from one rollout's outputs, and their weighted sum.
+    """Every term of Eq. 6 and the root path term from one rollout's outputs, and their weighted sum.
 
     ``codes`` / ``target_codes`` (B, N, C) and the posterior's and prior's (μ, log σ²) per step are
     masked by ``code_valid`` (B, N); ``motion`` / ``target_motion`` (B, T, D) by ``frame_valid``
@@ -97,5 +132,8 @@ def generator_losses(codes: torch.Tensor, target_codes: torch.Tensor, code_valid
         "motion": masked_smooth_l1(motion, target_motion, frame_valid),
         "kl": gaussian_kl(*posterior, *prior, code_valid),
         "transition": transition,
+        # Skipped when off, so the paper's recipe computes nothing more than before.
+        "root_path": (root_path_loss(motion, target_motion, frame_valid) if weights["root_path"] > 0
+                      else motion.new_zeros(())),
     }
     return combine_losses(terms, weights)

@@ -1,8 +1,9 @@
 """Stage 1: the motion autoencoder on fixed windows (T2M's ``Decomp_SP001_SM001_H512``).
 
 Every ``window``-frame window of every training motion (24 frames in the official recipe),
-L1 reconstruction + 0.001 · sparsity + 0.001 · smoothness, Adam at 1e-4, no gradient
-clipping. Writes ``autoencoder.safetensors`` (and, the first time, ``model_config.json`` and
+L1 reconstruction + 0.001 · sparsity + 0.001 · smoothness (+ our root path term when the model
+config's ``lambda_root_path`` is set), Adam at 1e-4, no gradient clipping. Writes
+``autoencoder.safetensors`` (and, the first time, ``model_config.json`` and
 ``normalizer.safetensors``) into the model folder.
 """
 
@@ -71,7 +72,7 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     def train_step(network: nn.Module, batch: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
         features = batch.to(device, non_blocking=True)
         losses = autoencoder_loss(features, network(features), model_config.ae_lambda_sparsity,
-                                  model_config.ae_lambda_smooth)
+                                  model_config.ae_lambda_smooth, model_config.lambda_root_path)
         return losses.total, {"loss": float(losses.total.detach()), **losses.as_floats()}
 
     def eval_step(network: nn.Module, batch: torch.Tensor) -> dict[str, float]:

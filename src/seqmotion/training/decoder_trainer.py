@@ -163,8 +163,9 @@ class DecoderRefiner(nn.Module):
         """The loss terms; ``teacher_forcing`` as in the generator stage (None: drawn per segment)."""
         # The encoder's input dropout stays on in training, as in the autoencoder stage: the
         # decoder then also learns to decode codes that are a little off, as generated ones are.
+        root_path = self.generator.config.lambda_root_path
         real = decoder_refinement_loss(batch.windows, self.generator.autoencoder(batch.windows).reconstruction,
-                                       self.lambda_velocity)
+                                       self.lambda_velocity, lambda_root_path=root_path)
         losses = {"loss": real.total, "real_reconstruction": real.reconstruction, "real_velocity": real.velocity}
         if batch.pairs is not None and self.generated_weight > 0:
             # The generator's own codes for real pairs (posterior z, teacher forcing as it was
@@ -175,7 +176,8 @@ class DecoderRefiner(nn.Module):
                 segments.append((output.second, batch.pairs.second))
             unit = self.generator.config.unit_length
             terms = [decoder_refinement_loss(target.motion.to(segment.motion), segment.motion, self.lambda_velocity,
-                                             segment.num_snippets * unit) for segment, target in segments]
+                                             segment.num_snippets * unit, root_path)
+                     for segment, target in segments]
             generated = sum(term.total for term in terms) / len(terms)
             losses["loss"] = real.total + self.generated_weight * generated
             losses["generated_total"] = generated
