@@ -16,6 +16,12 @@ separate a rig from a person:
   to the nearest frame of the other set, against the nearest frame of the reference's *other*
   clips.
 
+Pose and coverage are measured with the reference retargeted onto the corpus's skeleton
+(:func:`~seqmotion.representation.uniform_skeleton`, HumanML3D's step: bone directions kept,
+lengths the target's), so that they compare motion, not bodies; and again, as extra rows, on
+the performers' own proportions (the Bandai actors' heads sit 13 cm lower over the pelvis than
+the target skeleton's, which alone is most of their distance to any corpus frame).
+
 Each statistic is reported with the reference's value, the corpus's and their ratio, and
 whether the corpus's value is within 25% of the reference (or inside the reference clips'
 p10-p90 range when the statistic is per clip).
@@ -33,7 +39,7 @@ from seqmotion.data import SequentialSample
 from seqmotion.data.labels import BodyState, Direction, SegmentLabel
 from seqmotion.errors import InputError
 from seqmotion.evaluation.label_following import heading_angles
-from seqmotion.representation import features_to_joints, joints_to_features
+from seqmotion.representation import features_to_joints, joints_to_features, uniform_skeleton
 
 _J = sk.JOINT_INDEX
 FPS = sk.FPS
@@ -211,6 +217,24 @@ def realism_report(reference: Mapping[str, Sequence[np.ndarray]], corpus: Mappin
         corpus_peaks = _per_clip(arms_corpus, arm_statistics, "wrist_peak_m")
         rows.append(RealismRow("wrist_peak_spread_m", *label_of["wrist_peak_spread_m"], float(np.std(ref_peaks)),
                                float(np.std(corpus_peaks))))
+    # Pose and coverage twice: with the reference retargeted onto the corpus's skeleton (headline:
+    # HumanML3D-format data, the corpus included, all live on one skeleton, and real motion is
+    # retargeted onto it before a model sees it), and with the performers' own proportions.
+    on_target = {group: [uniform_skeleton(c) for c in clips] for group, clips in reference.items()}
+    rows += _pose_and_coverage_rows(on_target, corpus, frames_per_set, seed, "")
+    rows += _pose_and_coverage_rows(reference, corpus, frames_per_set, seed, OWN_PROPORTIONS)
+    return rows
+
+
+# Key suffix (and label note) of the rows measured on the reference performers' own proportions.
+OWN_PROPORTIONS = "_own_proportions"
+
+
+def _pose_and_coverage_rows(reference: Mapping[str, Sequence[np.ndarray]], corpus: Mapping[str, Sequence[np.ndarray]],
+                            frames_per_set: int, seed: int, suffix: str) -> list[RealismRow]:
+    rows: list[RealismRow] = []
+    label_of = {key: (label, unit) for key, label, unit, _ in HEADLINE}
+    note = " (reference on its own proportions)" if suffix else ""
     if reference.get("stand") and corpus.get("stand"):
         difference = np.linalg.norm(_mean_standing_pose(reference["stand"]) - _mean_standing_pose(corpus["stand"]),
                                     axis=-1).mean()
@@ -219,7 +243,8 @@ def realism_report(reference: Mapping[str, Sequence[np.ndarray]], corpus: Mappin
         own = (np.linalg.norm(_mean_standing_pose(halves[::2]) - _mean_standing_pose(halves[1::2]), axis=-1).mean()
                if len(halves) > 1 else 0.0)
         # The reference column is its own split-half difference; the target is a pose within 2 cm per joint.
-        rows.append(RealismRow("standing_pose_cm", *label_of["standing_pose_cm"], float(100 * own),
+        label, unit = label_of["standing_pose_cm"]
+        rows.append(RealismRow("standing_pose_cm" + suffix, label + note, unit, float(100 * own),
                                float(100 * difference), max_value=STANDING_POSE_TARGET_CM))
     ref_clips = [c for group in GROUPS for c in reference.get(group, ())]
     corpus_clips = [c for group in GROUPS for c in corpus.get(group, ())]
@@ -234,10 +259,11 @@ def realism_report(reference: Mapping[str, Sequence[np.ndarray]], corpus: Mappin
                                              replace=False)]
         to_corpus = _nearest_distances(poses[pick], corpus_pool)
         to_reference = np.array([_nearest_distances(poses[i:i + 1], poses[owner != owner[i]])[0] for i in pick[:400]])
-        rows.append(RealismRow("nearest_frame_ratio", *label_of["nearest_frame_ratio"], 1.0,
+        label, unit = label_of["nearest_frame_ratio"]
+        rows.append(RealismRow("nearest_frame_ratio" + suffix, label + note, unit, 1.0,
                                float(to_corpus.mean() / max(to_reference.mean(), 1e-9)), max_ratio=2.0))
-        rows.append(RealismRow("nearest_real_to_corpus_cm", "nearest-frame distance reference->corpus", "cm",
-                               float(100 * to_reference.mean()), float(100 * to_corpus.mean())))
+        rows.append(RealismRow("nearest_real_to_corpus_cm" + suffix, "nearest-frame distance reference->corpus" + note,
+                               "cm", float(100 * to_reference.mean()), float(100 * to_corpus.mean())))
     return rows
 
 

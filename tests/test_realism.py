@@ -1,0 +1,40 @@
+"""The realism report compares motion on one skeleton: a performer's proportions are reported apart."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from seqmotion import skeleton as sk
+from seqmotion.evaluation.realism import OWN_PROPORTIONS, realism_report
+from seqmotion.representation import uniform_skeleton
+
+
+def _with_longer_limbs(joints: np.ndarray, factor: float) -> np.ndarray:
+    """The same motion (every bone's direction) on a body whose arms and legs are ``factor`` as long."""
+    out = joints.copy()
+    limbs = set(sk.KINEMATIC_CHAINS[0][1:]) | set(sk.KINEMATIC_CHAINS[1][1:])
+    limbs |= set(sk.KINEMATIC_CHAINS[3][2:]) | set(sk.KINEMATIC_CHAINS[4][2:])
+    for chain in sk.KINEMATIC_CHAINS:
+        for parent, child in itertools.pairwise(chain):
+            bone = joints[:, child] - joints[:, parent]
+            out[:, child] = out[:, parent] + bone * (factor if child in limbs else 1.0)
+    return out
+
+
+def test_proportions_alone_count_only_in_the_own_proportions_rows(golden_joints: np.ndarray) -> None:
+    corpus_motion = uniform_skeleton(golden_joints.astype(np.float64))
+    performer = _with_longer_limbs(corpus_motion, 1.2)
+    half = len(performer) // 2
+    reference = {"stand": [performer[:8], performer[half:half + 8]], "wave": [performer[:half], performer[half:]]}
+    corpus = {"stand": [corpus_motion[:8], corpus_motion[half:half + 8]], "wave": [corpus_motion]}
+    rows = {row.key: row for row in realism_report(reference, corpus, frames_per_set=200)}
+    # Retargeted onto the corpus's skeleton the performer's motion is the corpus's: nothing to find.
+    assert rows["standing_pose_cm"].corpus < 0.1 and rows["standing_pose_cm"].close
+    assert rows["nearest_real_to_corpus_cm"].corpus < 0.1
+    # On the performer's own body, the 20% longer limbs are centimetres from every corpus pose.
+    own = rows["standing_pose_cm" + OWN_PROPORTIONS]
+    assert own.corpus > 3.0 and not own.close
+    assert rows["nearest_real_to_corpus_cm" + OWN_PROPORTIONS].corpus > 3.0
+    assert "own proportions" in own.label
