@@ -29,7 +29,8 @@ def test_forward_pair_shapes_and_losses() -> None:
     assert out.first.motion.shape == (3, 24, 263) and out.second.motion.shape == (3, 20, 263)
     assert out.second.mu_prior.shape == (3, 5, 8) and out.first.num_snippets.tolist() == [6, 4, 2]
     floats = out.losses.as_floats()
-    assert set(floats) == {"loss", "loss_code", "loss_motion", "loss_kl", "loss_transition"}
+    assert set(floats) == {"loss", "loss_code", "loss_motion", "loss_kl", "loss_transition", "loss_root_path"}
+    assert floats.pop("loss_root_path") == 0.0  # off in the paper's recipe
     assert all(v > 0 for v in floats.values())
     expected = out.losses.code + out.losses.motion + 0.01 * out.losses.kl + 0.1 * out.losses.transition
     assert torch.isclose(out.loss, expected)
@@ -429,3 +430,24 @@ def test_posterior_travel_scale_changes_only_what_the_posterior_reads() -> None:
     for bad in (0.5, 11.0):
         with pytest.raises(InputError, match="posterior_travel_scale"):
             tiny_model(posterior_travel_scale=bad)
+
+
+def _gradients(model: SequentialMotionGenerator, a: SegmentBatch, b: SegmentBatch, teacher_forcing: bool):
+    model.zero_grad()
+    out = _forward(model, a, b, teacher_forcing=teacher_forcing, use_prior=False)
+    out.loss.backward()
+    return out.loss.detach(), {n: p.grad.clone() for n, p in model.named_parameters() if p.grad is not None}
+
+
+def test_feedback_gradient_reaches_through_the_fed_back_code_only_when_free_running() -> None:
+    feedback = tiny_model(feedback_gradient=True, trans_dropout=0.0, ae_dropout=0.0)
+    detached = tiny_model(trans_dropout=0.0, ae_dropout=0.0)
+    detached.load_state_dict(feedback.state_dict())
+    a, b = random_pair()
+    for teacher_forcing in (True, False):
+        loss_f, grads_f = _gradients(feedback, a, b, teacher_forcing)
+        loss_d, grads_d = _gradients(detached, a, b, teacher_forcing)
+        torch.testing.assert_close(loss_f, loss_d)  # the forward pass is the same
+        same = all(torch.allclose(grads_f[n], grads_d[n], atol=1e-7) for n in grads_d)
+        # Teacher forcing feeds the target's codes: nothing to reach through.
+        assert same is teacher_forcing

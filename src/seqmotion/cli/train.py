@@ -118,6 +118,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 "1.2 s) in every stage's motion reconstruction; without it turns come out "
                                 "shrunk (default 0, the paper; pass the same value to every stage; "
                                 "docs/training.md)")
+    extension.add_argument("--feedback-gradient", action="store_true",
+                           help="generator: backpropagate through the code a free-running training segment feeds "
+                                "back as the next step's input (the paper detaches it; docs/training.md)")
     extension.add_argument("--max-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: at most N sub-epochs per curriculum stage (small preset 4)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
@@ -148,6 +151,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--lambda-root-path", args.lambda_root_path is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words),
+                                   ("--feedback-gradient", args.feedback_gradient),
                                    ("--extra-data", bool(args.extra_data))) if on]
     if given:
         raise InputError(f"{', '.join(given)} only apply to the model stages, not to 'evaluator'")
@@ -187,6 +191,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["lambda_root_path"] = args.lambda_root_path
     if args.no_curriculum:
         changes["curriculum"] = False
+    if args.feedback_gradient:
+        changes["feedback_gradient"] = True
     if args.fusion_previous_words:
         if args.mode != "st2m" or args.no_l2g:
             raise InputError("--fusion-previous-words needs the L2G fusion (--mode st2m without --no-l2g)")
@@ -242,7 +248,8 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
     for folder in args.extra_data:
         command += ["--extra-data", str(folder)]
     for flag, on in (("--no-l2g", args.no_l2g), ("--no-transition", args.no_transition),
-                     ("--no-curriculum", args.no_curriculum), ("--fusion-previous-words", args.fusion_previous_words)):
+                     ("--no-curriculum", args.no_curriculum), ("--fusion-previous-words", args.fusion_previous_words),
+                     ("--feedback-gradient", args.feedback_gradient)):
         if on:
             command.append(flag)
     return command

@@ -68,6 +68,7 @@ class ModelConfig(VersionedConfig):
         "time_to_arrival": "remaining", "flip_backward_words": False, "first_query": "global",
         "attention_padding_mask": True, "curriculum_min_stage_items": 1, "validation_latent": "prior",
         "posterior_travel_scale": 1.0, "lambda_root_path": 0.0,
+        "feedback_gradient": False,
     })
 
     version: int = CONFIG_VERSION
@@ -129,6 +130,11 @@ class ModelConfig(VersionedConfig):
 
     # Training schedule that the trainer reads (teacher forcing, segmented training).
     teacher_forcing_ratio: float = 0.4
+    # Not in the paper (False: T2M's and ST2M's training detach it): let the loss reach through the
+    # code a free-running training segment feeds back as the next step's input. Detached, a
+    # rollout is never taught to keep its own input usable: fed the real previous code the shipped
+    # generator stepped as high as the corpus (ankle lift 10 cm), fed its own it glided (5 cm).
+    feedback_gradient: bool = False
     # Share of training segments decoded from the prior's z instead of the posterior's (not in the
     # paper, which always decodes the posterior's): trains the path that generation uses.
     prior_ratio: float = 0.0

@@ -434,7 +434,8 @@ class SequentialMotionGenerator(nn.Module):
             outputs.append(step)
             state = step.state
             query = state.query
-            gate = next_gate_code(start, t, target[:, t] if teacher_forcing else step.code.detach())
+            fed_back = step.code if self.config.feedback_gradient else step.code.detach()
+            gate = next_gate_code(start, t, target[:, t] if teacher_forcing else fed_back)
         codes = torch.stack([o.code for o in outputs], dim=1)
         return SegmentPrediction(
             codes=codes,
