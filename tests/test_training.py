@@ -995,3 +995,44 @@ def test_generator_and_decoder_stages_train_with_a_mirrored_posterior(small_data
     refined = train_decoder(small_data, run, mirrored, train_preset("decoder", "tiny"),
                             text_features=fake_cache(mirrored))
     assert refined.steps == 6 and "val_generated_total" in refined.metrics
+
+
+def test_every_stage_trains_with_the_root_path_loss_and_the_feedback_gradient(small_data: Path,
+                                                                             tmp_path: Path) -> None:
+    # As the shipped recipe's `--lambda-root-path 0.25 --feedback-gradient`, given to every stage.
+    config = dataclasses.replace(TINY, lambda_root_path=0.25, feedback_gradient=True)
+    run = tmp_path / "run"
+    train_autoencoder(small_data, run, config, train_preset("autoencoder", "tiny"))
+    ae_rows = read_csv_rows(run / "logs" / "autoencoder_train.csv")
+    assert float(ae_rows[-1]["ae_root_path"]) > 0
+    # The logged total is the weighted sum, the root path term included.
+    last = {k: float(v) for k, v in ae_rows[-1].items() if k.startswith("ae_")}
+    assert last["ae_total"] == pytest.approx(last["ae_reconstruction"] + 0.001 * last["ae_sparsity"]
+                                             + 0.001 * last["ae_smoothness"] + 0.25 * last["ae_root_path"], rel=1e-4)
+    result = train_generator(small_data, run, config, tiny_generator_config(epochs=1),
+                             text_features=fake_cache(config))
+    assert result.steps > 0 and np.isfinite(result.metrics["val_loss"])
+    assert result.metrics["train_loss_root_path"] > 0
+    saved = ModelConfig.load(run / "model_config.json")
+    assert (saved.lambda_root_path, saved.feedback_gradient) == (0.25, True)
+    refined = train_decoder(small_data, run, config, train_preset("decoder", "tiny"), text_features=fake_cache(config))
+    assert refined.steps == 6 and np.isfinite(refined.metrics["val_loss"])
+
+
+def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_command(small_data: Path, tmp_path: Path,
+                                                                                 capsys) -> None:
+    run = tmp_path / "m"
+    options = ["--lambda-root-path", "0.25", "--feedback-gradient"]
+    assert run_cli(["train", "autoencoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
+                    "--max-steps", "2", *options], capsys)[0] == 0
+    saved = ModelConfig.load(run / "model_config.json")
+    assert (saved.lambda_root_path, saved.feedback_gradient) == (0.25, True)
+    command = json.loads((run / "train_autoencoder.json").read_text())["command"]
+    assert "--lambda-root-path 0.25" in command and "--feedback-gradient" in command
+    # Every stage of a folder shares one config: a generator run without the options is refused.
+    code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
+                            "--max-steps", "1"], capsys)
+    assert_one_line_error(code, err, "lambda_root_path")
+    code, _, err = run_cli(["train", "evaluator", "--data", str(small_data), "--preset", "tiny",
+                            "--out", str(tmp_path / "e"), "--feedback-gradient"], capsys)
+    assert_one_line_error(code, err, "only apply to the model stages")
