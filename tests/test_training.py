@@ -1022,13 +1022,14 @@ def test_every_stage_trains_with_the_root_path_loss_and_the_feedback_gradient(sm
 def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_command(small_data: Path, tmp_path: Path,
                                                                                  capsys) -> None:
     run = tmp_path / "m"
-    options = ["--lambda-root-path", "0.25", "--feedback-gradient"]
+    options = ["--lambda-root-path", "0.25", "--feedback-gradient", "--teacher-forcing", "0.8"]
     assert run_cli(["train", "autoencoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
                     "--max-steps", "2", *options], capsys)[0] == 0
     saved = ModelConfig.load(run / "model_config.json")
-    assert (saved.lambda_root_path, saved.feedback_gradient) == (0.25, True)
+    assert (saved.lambda_root_path, saved.feedback_gradient, saved.teacher_forcing_ratio) == (0.25, True, 0.8)
     command = json.loads((run / "train_autoencoder.json").read_text())["command"]
     assert "--lambda-root-path 0.25" in command and "--feedback-gradient" in command
+    assert "--teacher-forcing 0.8" in command
     # Every stage of a folder shares one config: a generator run without the options is refused.
     code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
                             "--max-steps", "1"], capsys)

@@ -118,6 +118,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 "1.2 s) in every stage's motion reconstruction; without it turns come out "
                                 "shrunk (default 0, the paper; pass the same value to every stage; "
                                 "docs/training.md)")
+    extension.add_argument("--teacher-forcing", type=_non_negative_float, default=None, metavar="P",
+                           help="generator: share of training segments fed the target's previous code instead of "
+                                "their own (default 0.4, T2M's; docs/training.md)")
     extension.add_argument("--feedback-gradient", action="store_true",
                            help="generator: backpropagate through the code a free-running training segment feeds "
                                 "back as the next step's input (the paper detaches it; docs/training.md)")
@@ -152,6 +155,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words),
                                    ("--feedback-gradient", args.feedback_gradient),
+                                   ("--teacher-forcing", args.teacher_forcing is not None),
                                    ("--extra-data", bool(args.extra_data))) if on]
     if given:
         raise InputError(f"{', '.join(given)} only apply to the model stages, not to 'evaluator'")
@@ -193,6 +197,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["curriculum"] = False
     if args.feedback_gradient:
         changes["feedback_gradient"] = True
+    if args.teacher_forcing is not None:
+        changes["teacher_forcing_ratio"] = args.teacher_forcing
     if args.fusion_previous_words:
         if args.mode != "st2m" or args.no_l2g:
             raise InputError("--fusion-previous-words needs the L2G fusion (--mode st2m without --no-l2g)")
@@ -238,6 +244,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--posterior-mirror", args.posterior_mirror),
                         ("--posterior-travel-scale", args.posterior_travel_scale),
                         ("--lambda-root-path", args.lambda_root_path),
+                        ("--teacher-forcing", args.teacher_forcing),
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),
