@@ -1017,6 +1017,25 @@ def test_every_stage_trains_with_the_root_path_loss_and_the_feedback_gradient(sm
     assert (saved.lambda_root_path, saved.feedback_gradient) == (0.25, True)
     refined = train_decoder(small_data, run, config, train_preset("decoder", "tiny"), text_features=fake_cache(config))
     assert refined.steps == 6 and np.isfinite(refined.metrics["val_loss"])
+    assert refined.metrics["val_real_root_path"] > 0
+
+
+def test_decoder_stage_can_add_the_root_path_term_to_a_model_trained_without_it(small_data: Path,
+                                                                               trained_autoencoder: Path,
+                                                                               tmp_path: Path) -> None:
+    run = fresh_folder(trained_autoencoder, tmp_path / "run")
+    train_generator(small_data, run, TINY, tiny_generator_config(epochs=1), text_features=fake_cache(TINY))
+    stage = dataclasses.replace(train_preset("decoder", "tiny"), generated_weight=0.0, lambda_velocity=0.0)
+    torch.manual_seed(0)
+    plain = train_decoder(small_data, run, TINY, stage, text_features=fake_cache(TINY), resume=False)
+    torch.manual_seed(0)
+    weighted = train_decoder(small_data, run, TINY, dataclasses.replace(stage, lambda_root_path=2.0),
+                             text_features=fake_cache(TINY), resume=False)
+    # Same model config; only this stage's loss adds the term (logged either way).
+    assert plain.metrics["train_loss"] == pytest.approx(plain.metrics["train_real_reconstruction"], rel=1e-5)
+    assert weighted.metrics["train_loss"] > weighted.metrics["train_real_reconstruction"]
+    with pytest.raises(InputError, match="lambda_root_path"):
+        dataclasses.replace(stage, lambda_root_path=-1.0)
 
 
 def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_command(small_data: Path, tmp_path: Path,

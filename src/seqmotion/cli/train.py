@@ -130,6 +130,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
     extension.add_argument("--lambda-velocity", type=_non_negative_float, default=None, metavar="X",
                            help="decoder: weight of the frame-to-frame velocity term (default 1.0)")
+    extension.add_argument("--decoder-root-path", type=_non_negative_float, default=None, metavar="X",
+                           help="decoder: weight of the root path loss in this stage (default: the model's "
+                                "--lambda-root-path); refines a decoder trained without it")
     extension.add_argument("--generated-weight", type=_non_negative_float, default=None, metavar="X",
                            help="decoder: weight of the term on the generator's own codes of training pairs "
                                 "(small preset 1.0; 0 refines on real motion's codes only)")
@@ -219,7 +222,8 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
             ("--final-stage-sub-epochs", "generator", "final_stage_sub_epochs", args.final_stage_sub_epochs),
             ("--max-sub-epochs", "generator", "max_sub_epochs", args.max_sub_epochs),
             ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity),
-            ("--generated-weight", "decoder", "generated_weight", args.generated_weight)):
+            ("--generated-weight", "decoder", "generated_weight", args.generated_weight),
+            ("--decoder-root-path", "decoder", "lambda_root_path", args.decoder_root_path)):
         if value is not None:
             if args.stage != stage:
                 raise InputError(f"{flag} only applies to the {stage} stage")
@@ -248,6 +252,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),
+                        ("--decoder-root-path", args.decoder_root_path),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs),
                         ("--max-sub-epochs", args.max_sub_epochs)):
         if value is not None:

@@ -160,12 +160,12 @@ class DecoderTrainConfig(StageTrainConfig):
     text boundary), and, when ``generated_weight`` > 0, ``pair_batch_size`` training pairs
     decoded from the frozen generator's own teacher-side codes, their loss weighted by
     ``generated_weight``. Both use :func:`~seqmotion.model.decoder_refinement_loss` with
-    ``lambda_velocity``.
+    ``lambda_velocity`` and ``lambda_root_path`` (None: the model config's).
     """
 
     config_label = "decoder training config"
     # Added after version 1 was released; these values reproduce the runs written before.
-    added_field_defaults = MappingProxyType({"generated_weight": 0.0, "pair_batch_size": 32})
+    added_field_defaults = MappingProxyType({"generated_weight": 0.0, "pair_batch_size": 32, "lambda_root_path": None})
 
     lr: float = 1e-4
     batch_size: int = 64
@@ -174,11 +174,16 @@ class DecoderTrainConfig(StageTrainConfig):
     lambda_velocity: float = 1.0
     generated_weight: float = 0.0
     pair_batch_size: int = 32
+    # The root path term's weight in this stage. None: the model config's (the stages before
+    # trained with it); a number refines a decoder trained without it, e.g. the shipped one.
+    lambda_root_path: float | None = None
 
     def validate(self) -> None:
         super().validate()
         if self.window < 4 or self.window % 4:
             raise InputError(f"window must be a positive multiple of 4 frames, got {self.window}")
+        if self.lambda_root_path is not None and not self.lambda_root_path >= 0:
+            raise InputError(f"lambda_root_path must be >= 0, got {self.lambda_root_path}")
         for name in ("lambda_velocity", "generated_weight"):
             if not getattr(self, name) >= 0:
                 raise InputError(f"{name} must be >= 0, got {getattr(self, name)}")

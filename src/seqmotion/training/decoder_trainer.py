@@ -120,7 +120,10 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     torch.manual_seed(train_config.seed)
     generator = SequentialMotionGenerator(model_config, cache)
     _load_generator(generator, generator_file)
-    model = DecoderRefiner(generator, train_config.lambda_velocity, train_config.generated_weight).to(device)
+    root_path = (model_config.lambda_root_path if train_config.lambda_root_path is None
+                 else train_config.lambda_root_path)
+    model = DecoderRefiner(generator, train_config.lambda_velocity, train_config.generated_weight,
+                           root_path).to(device)
     generator.set_feature_normalizer(normalizer)  # the posterior reads as it was trained (posterior_mirror_ratio)
     optimizer = torch.optim.Adam(generator.autoencoder.decoder.parameters(), lr=train_config.lr)
 
@@ -151,11 +154,13 @@ class DecoderRefiner(nn.Module):
     One module with one forward, so DistributedDataParallel sees every use of the decoder.
     """
 
-    def __init__(self, generator: SequentialMotionGenerator, lambda_velocity: float, generated_weight: float) -> None:
+    def __init__(self, generator: SequentialMotionGenerator, lambda_velocity: float, generated_weight: float,
+                 lambda_root_path: float) -> None:
         super().__init__()
         self.generator = generator
         self.lambda_velocity = lambda_velocity
         self.generated_weight = generated_weight
+        self.lambda_root_path = lambda_root_path
         generator.requires_grad_(False)
         generator.autoencoder.decoder.requires_grad_(True)
 
@@ -163,10 +168,11 @@ class DecoderRefiner(nn.Module):
         """The loss terms; ``teacher_forcing`` as in the generator stage (None: drawn per segment)."""
         # The encoder's input dropout stays on in training, as in the autoencoder stage: the
         # decoder then also learns to decode codes that are a little off, as generated ones are.
-        root_path = self.generator.config.lambda_root_path
+        root_path = self.lambda_root_path
         real = decoder_refinement_loss(batch.windows, self.generator.autoencoder(batch.windows).reconstruction,
                                        self.lambda_velocity, lambda_root_path=root_path)
-        losses = {"loss": real.total, "real_reconstruction": real.reconstruction, "real_velocity": real.velocity}
+        losses = {"loss": real.total, "real_reconstruction": real.reconstruction, "real_velocity": real.velocity,
+                  "real_root_path": real.root_path}
         if batch.pairs is not None and self.generated_weight > 0:
             # The generator's own codes for real pairs (posterior z, teacher forcing as it was
             # trained): what the decoder meets at inference, unlike the encoder's codes above.
