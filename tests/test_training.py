@@ -1056,3 +1056,25 @@ def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_comman
     code, _, err = run_cli(["train", "evaluator", "--data", str(small_data), "--preset", "tiny",
                             "--out", str(tmp_path / "e"), "--feedback-gradient"], capsys)
     assert_one_line_error(code, err, "only apply to the model stages")
+
+
+def test_the_generator_stage_may_set_its_recipe_on_a_folder_holding_only_the_autoencoder(small_data: Path,
+                                                                                        tmp_path: Path,
+                                                                                        capsys) -> None:
+    # The README's recipe: the autoencoder without the generator's options, then the generator with them.
+    run = tmp_path / "m"
+    stage = ["--data", str(small_data), "--preset", "tiny", "--out", str(run), "--max-steps", "1"]
+    assert run_cli(["train", "autoencoder", *stage], capsys)[0] == 0
+    # What the autoencoder read cannot change under it.
+    code, _, err = run_cli(["train", "generator", *stage, "--lambda-root-path", "0.5"], capsys)
+    assert_one_line_error(code, err, "lambda_root_path: 0.0 -> 0.5")
+    recipe = ["--posterior-mirror", "0.5", "--posterior-travel-scale", "2"]
+    assert run_cli(["train", "generator", *stage, *recipe], capsys)[0] == 0
+    saved = ModelConfig.load(run / "model_config.json")
+    assert (saved.posterior_mirror_ratio, saved.posterior_travel_scale) == (0.5, 2.0)
+    # Once a generator is trained, every later stage (and the generator again) must match it.
+    code, _, err = run_cli(["train", "generator", *stage, "--posterior-mirror", "0.2", "--posterior-travel-scale",
+                            "2"], capsys)
+    assert_one_line_error(code, err, "posterior_mirror_ratio: 0.5 -> 0.2")
+    code, _, err = run_cli(["train", "decoder", *stage], capsys)
+    assert_one_line_error(code, err, "another config")

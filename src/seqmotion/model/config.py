@@ -49,6 +49,14 @@ _TOKEN_DIMS = {"minilm": 384, "glove": 300}
 _POS_DIMS = {"minilm": 0, "glove": 15}
 
 
+# What the autoencoder stage reads: a folder holding only that stage can still take another
+# generator recipe (training.run_folder.prepare_model_folder), never another autoencoder.
+AUTOENCODER_FIELDS = frozenset({
+    "version", "feature_dim", "contact_dim", "unit_length", "ae_hidden_dim", "code_dim", "ae_dropout",
+    "ae_lambda_sparsity", "ae_lambda_smooth", "lambda_root_path",
+})
+
+
 @dataclasses.dataclass(frozen=True)
 class ModelConfig(VersionedConfig):
     """Sizes, switches and loss weights of the sequential text-to-motion model.

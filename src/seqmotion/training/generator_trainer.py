@@ -220,7 +220,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
             f"{ae_path} not found: train the autoencoder into this folder first (seqmotion train autoencoder "
             f"--out {run} ...)"
         )
-    prepare_model_folder(run, model_config, runtime)
+    prepare_model_folder(run, model_config, runtime, stage="generator")
     if (run / DECODER_FILE).is_file() and runtime.is_main:
         log.warning("%s holds a decoder refined from an earlier generator; once this stage writes a new "
                     "generator, run `seqmotion train decoder --no-resume --out %s ...` again (the pipeline "

@@ -21,10 +21,19 @@ from torch import nn
 
 from seqmotion import __version__
 from seqmotion.errors import InputError
-from seqmotion.model.config import ModelConfig
+from seqmotion.model.config import AUTOENCODER_FIELDS, ModelConfig
 from seqmotion.model.text_cache import FrozenTextFeatureCache, build_text_feature_cache
 from seqmotion.modelio.checkpoint import save_json
-from seqmotion.modelio.pretrained import MODEL_CONFIG_FILE, NORMALIZER_FILE, load_normalizer, save_normalizer
+from seqmotion.modelio.pretrained import (
+    AUTOENCODER_FILE,
+    DECODER_FILE,
+    GENERATOR_FILE,
+    LENGTH_FILE,
+    MODEL_CONFIG_FILE,
+    NORMALIZER_FILE,
+    load_normalizer,
+    save_normalizer,
+)
 from seqmotion.representation import Normalizer
 from seqmotion.training.config import StageTrainConfig
 from seqmotion.training.distributed import Runtime, barrier
@@ -49,16 +58,27 @@ def config_differences(saved: ModelConfig, requested: ModelConfig) -> list[str]:
     return [f"{k}: {a[k]!r} -> {b[k]!r}" for k in sorted(a) if a[k] != b[k]]
 
 
-def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runtime) -> None:
+def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runtime,
+                         stage: str | None = None) -> None:
     """Write ``model_config.json``, or check that the folder's one is ``model_config``.
 
     A folder that holds a model trained with another config is refused (an InputError naming
-    the fields that differ), since its stages would not fit together.
+    the fields that differ), since its stages would not fit together. One exception: the
+    ``generator`` stage of a folder that holds only a trained autoencoder may change the fields
+    the autoencoder never read (its recipe, e.g. ``--posterior-mirror``), and rewrites the file.
     """
     path = run_dir / MODEL_CONFIG_FILE
     if path.is_file():
         saved = ModelConfig.load(path)
         differences = config_differences(saved, model_config)
+        if differences and stage == "generator" and _holds_only_the_autoencoder(run_dir):
+            changed = {k for k, v in saved.to_dict().items() if model_config.to_dict()[k] != v}
+            if not changed & AUTOENCODER_FIELDS:
+                log.info("%s: the generator stage sets %s", run_dir, "; ".join(differences))
+                if runtime.is_main:
+                    model_config.save(path)
+                barrier(runtime)
+                return
         if differences:
             raise InputError(
                 f"{run_dir} holds a model trained with another config ({'; '.join(differences)}); "
@@ -68,6 +88,11 @@ def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runt
     if runtime.is_main:
         run_dir.mkdir(parents=True, exist_ok=True)
         model_config.save(path)
+
+
+def _holds_only_the_autoencoder(run_dir: Path) -> bool:
+    later = (GENERATOR_FILE, LENGTH_FILE, DECODER_FILE)
+    return (run_dir / AUTOENCODER_FILE).is_file() and not any((run_dir / name).is_file() for name in later)
 
 
 def folder_normalizer(run_dir: Path, data_normalizer: Callable[[], Normalizer], runtime: Runtime) -> Normalizer:
