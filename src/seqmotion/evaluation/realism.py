@@ -58,6 +58,7 @@ HEADLINE = (
     ("standing_pose_cm", "standing pose difference per joint", "cm", "stand"),
     ("nearest_frame_ratio", "nearest-frame distance, reference->corpus / reference->reference", "", "all"),
 )
+_LABEL_OF = {key: (label, unit) for key, label, unit, _ in HEADLINE}
 
 
 def _horizontal_speed(points: np.ndarray) -> np.ndarray:
@@ -191,11 +192,9 @@ def realism_report(reference: Mapping[str, Sequence[np.ndarray]], corpus: Mappin
     ``seed``) are matched for the coverage rows.
     """
     rows: list[RealismRow] = []
-    label_of = {key: (label, unit) for key, label, unit, _ in HEADLINE}
-
     def add(key: str, ref_values: np.ndarray, corpus_values: np.ndarray, label: str | None = None,
             unit: str | None = None) -> None:
-        name, units = label_of.get(key, (label or key, unit or ""))
+        name, units = _LABEL_OF.get(key, (label or key, unit or ""))
         rows.append(RealismRow(key, name, units, float(np.mean(ref_values)), float(np.mean(corpus_values)),
                                float(np.percentile(ref_values, 10)), float(np.percentile(ref_values, 90))))
 
@@ -215,7 +214,7 @@ def realism_report(reference: Mapping[str, Sequence[np.ndarray]], corpus: Mappin
             _per_clip(arms_corpus, arm_statistics, "secondary_speed"))
         ref_peaks = _per_clip(arms_ref, arm_statistics, "wrist_peak_m")
         corpus_peaks = _per_clip(arms_corpus, arm_statistics, "wrist_peak_m")
-        rows.append(RealismRow("wrist_peak_spread_m", *label_of["wrist_peak_spread_m"], float(np.std(ref_peaks)),
+        rows.append(RealismRow("wrist_peak_spread_m", *_LABEL_OF["wrist_peak_spread_m"], float(np.std(ref_peaks)),
                                float(np.std(corpus_peaks))))
     # Pose and coverage twice: with the reference retargeted onto the corpus's skeleton (headline:
     # HumanML3D-format data, the corpus included, all live on one skeleton, and real motion is
@@ -233,7 +232,6 @@ OWN_PROPORTIONS = "_own_proportions"
 def _pose_and_coverage_rows(reference: Mapping[str, Sequence[np.ndarray]], corpus: Mapping[str, Sequence[np.ndarray]],
                             frames_per_set: int, seed: int, suffix: str) -> list[RealismRow]:
     rows: list[RealismRow] = []
-    label_of = {key: (label, unit) for key, label, unit, _ in HEADLINE}
     note = " (reference on its own proportions)" if suffix else ""
     if reference.get("stand") and corpus.get("stand"):
         difference = np.linalg.norm(_mean_standing_pose(reference["stand"]) - _mean_standing_pose(corpus["stand"]),
@@ -243,7 +241,7 @@ def _pose_and_coverage_rows(reference: Mapping[str, Sequence[np.ndarray]], corpu
         own = (np.linalg.norm(_mean_standing_pose(halves[::2]) - _mean_standing_pose(halves[1::2]), axis=-1).mean()
                if len(halves) > 1 else 0.0)
         # The reference column is its own split-half difference; the target is a pose within 2 cm per joint.
-        label, unit = label_of["standing_pose_cm"]
+        label, unit = _LABEL_OF["standing_pose_cm"]
         rows.append(RealismRow("standing_pose_cm" + suffix, label + note, unit, float(100 * own),
                                float(100 * difference), max_value=STANDING_POSE_TARGET_CM))
     ref_clips = [c for group in GROUPS for c in reference.get(group, ())]
@@ -259,7 +257,7 @@ def _pose_and_coverage_rows(reference: Mapping[str, Sequence[np.ndarray]], corpu
                                              replace=False)]
         to_corpus = _nearest_distances(poses[pick], corpus_pool)
         to_reference = np.array([_nearest_distances(poses[i:i + 1], poses[owner != owner[i]])[0] for i in pick[:400]])
-        label, unit = label_of["nearest_frame_ratio"]
+        label, unit = _LABEL_OF["nearest_frame_ratio"]
         rows.append(RealismRow("nearest_frame_ratio" + suffix, label + note, unit, 1.0,
                                float(to_corpus.mean() / max(to_reference.mean(), 1e-9)), max_ratio=2.0))
         rows.append(RealismRow("nearest_real_to_corpus_cm" + suffix, "nearest-frame distance reference->corpus" + note,

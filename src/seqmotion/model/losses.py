@@ -25,6 +25,7 @@ import torch
 from torch import nn
 
 from seqmotion.model.config import ModelConfig
+from seqmotion.representation import layout
 
 
 def masked_smooth_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
@@ -45,8 +46,8 @@ def transition_loss(previous_last_frame: torch.Tensor, next_first_frame: torch.T
     return nn.functional.smooth_l1_loss(next_first_frame, previous_last_frame)
 
 
-# HumanML3D's root velocity channels: yaw velocity (0) and the x / z velocity in the root's frame (1, 2).
-ROOT_VELOCITY_CHANNELS = slice(0, 3)
+# The root's yaw velocity and its x / z velocity in its own frame, next to each other.
+ROOT_VELOCITY_CHANNELS = slice(layout.ROOT_YAW_VEL.start, layout.ROOT_LIN_VEL.stop)
 # The span the root path loss sums velocities over: the autoencoder's training window (1.2 s).
 ROOT_PATH_FRAMES = 24
 

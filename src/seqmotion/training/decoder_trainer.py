@@ -168,9 +168,8 @@ class DecoderRefiner(nn.Module):
         """The loss terms; ``teacher_forcing`` as in the generator stage (None: drawn per segment)."""
         # The encoder's input dropout stays on in training, as in the autoencoder stage: the
         # decoder then also learns to decode codes that are a little off, as generated ones are.
-        root_path = self.lambda_root_path
         real = decoder_refinement_loss(batch.windows, self.generator.autoencoder(batch.windows).reconstruction,
-                                       self.lambda_velocity, lambda_root_path=root_path)
+                                       self.lambda_velocity, lambda_root_path=self.lambda_root_path)
         losses = {"loss": real.total, "real_reconstruction": real.reconstruction, "real_velocity": real.velocity,
                   "real_root_path": real.root_path}
         if batch.pairs is not None and self.generated_weight > 0:
@@ -182,7 +181,7 @@ class DecoderRefiner(nn.Module):
                 segments.append((output.second, batch.pairs.second))
             unit = self.generator.config.unit_length
             terms = [decoder_refinement_loss(target.motion.to(segment.motion), segment.motion, self.lambda_velocity,
-                                             segment.num_snippets * unit, root_path)
+                                             segment.num_snippets * unit, self.lambda_root_path)
                      for segment, target in segments]
             generated = sum(term.total for term in terms) / len(terms)
             losses["loss"] = real.total + self.generated_weight * generated
