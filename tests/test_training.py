@@ -1069,6 +1069,12 @@ def test_the_generator_stage_may_set_its_recipe_on_a_folder_holding_only_the_aut
     code, _, err = run_cli(["train", "generator", *stage, "--lambda-root-path", "0.5"], capsys)
     assert_one_line_error(code, err, "lambda_root_path: 0.0 -> 0.5")
     recipe = ["--posterior-mirror", "0.5", "--posterior-travel-scale", "2"]
+    # A generator run that left only its resume state has trained with the folder's recipe.
+    state = run / "state" / "generator_latest.pt"
+    state.write_bytes(b"")
+    code, _, err = run_cli(["train", "generator", *stage, *recipe], capsys)
+    assert_one_line_error(code, err, "posterior_mirror_ratio: 0.0 -> 0.5")
+    state.unlink()
     assert run_cli(["train", "generator", *stage, *recipe], capsys)[0] == 0
     saved = ModelConfig.load(run / "model_config.json")
     assert (saved.posterior_mirror_ratio, saved.posterior_travel_scale) == (0.5, 2.0)

@@ -52,10 +52,16 @@ CACHE_DIR = "cache"
 TEXT_CACHE_FILE = "text_features.safetensors"
 
 
+def changed_fields(saved: ModelConfig, requested: ModelConfig) -> list[str]:
+    """The names of the fields that differ, sorted."""
+    a, b = saved.to_dict(), requested.to_dict()
+    return [k for k in sorted(a) if a[k] != b[k]]
+
+
 def config_differences(saved: ModelConfig, requested: ModelConfig) -> list[str]:
     """``field: saved -> requested`` for every field that differs."""
     a, b = saved.to_dict(), requested.to_dict()
-    return [f"{k}: {a[k]!r} -> {b[k]!r}" for k in sorted(a) if a[k] != b[k]]
+    return [f"{k}: {a[k]!r} -> {b[k]!r}" for k in changed_fields(saved, requested)]
 
 
 def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runtime,
@@ -71,14 +77,13 @@ def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runt
     if path.is_file():
         saved = ModelConfig.load(path)
         differences = config_differences(saved, model_config)
-        if differences and stage == "generator" and _holds_only_the_autoencoder(run_dir):
-            changed = {k for k, v in saved.to_dict().items() if model_config.to_dict()[k] != v}
-            if not changed & AUTOENCODER_FIELDS:
-                log.info("%s: the generator stage sets %s", run_dir, "; ".join(differences))
-                if runtime.is_main:
-                    model_config.save(path)
-                barrier(runtime)
-                return
+        if (differences and stage == "generator" and _holds_only_the_autoencoder(run_dir)
+                and not AUTOENCODER_FIELDS.intersection(changed_fields(saved, model_config))):
+            log.info("%s: the generator stage sets %s", run_dir, "; ".join(differences))
+            if runtime.is_main:
+                model_config.save(path)
+            barrier(runtime)
+            return
         if differences:
             raise InputError(
                 f"{run_dir} holds a model trained with another config ({'; '.join(differences)}); "
@@ -91,7 +96,9 @@ def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runt
 
 
 def _holds_only_the_autoencoder(run_dir: Path) -> bool:
-    later = (GENERATOR_FILE, LENGTH_FILE, DECODER_FILE)
+    """An autoencoder and nothing trained after it: no later stage's weights, nor its resume state."""
+    later = [GENERATOR_FILE, LENGTH_FILE, DECODER_FILE]
+    later += [f"{STATE_DIR}/{stage}_latest.pt" for stage in ("generator", "length", "decoder")]
     return (run_dir / AUTOENCODER_FILE).is_file() and not any((run_dir / name).is_file() for name in later)
 
 
