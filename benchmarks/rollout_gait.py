@@ -17,14 +17,13 @@ import logging
 import numpy as np
 import torch
 
+from autoencoder_turns import ankle_lift  # the same lift measure, from the script beside this one
 from seqmotion.data import load_sequential
 from seqmotion.evaluation.label_following import measure_segment, sample_labels
 from seqmotion.model import SegmentBatch
 from seqmotion.pipeline import SequentialMotionPipeline
 from seqmotion.representation import features_to_joints
-from seqmotion.skeleton import JOINT_INDEX
 
-ANKLES = [JOINT_INDEX["left_ankle"], JOINT_INDEX["right_ankle"]]
 SOURCES = ("corpus", "real codes, posterior z", "real codes, prior z", "own codes, posterior z",
            "own codes, prior z")
 
@@ -32,9 +31,7 @@ SOURCES = ("corpus", "real codes, posterior z", "real codes, prior z", "own code
 def measures(joints: np.ndarray) -> tuple[float, float, float]:
     """(distance travelled m, |peak turn| degrees, ankle lift m) of a segment."""
     m = measure_segment(joints)
-    heights = joints[:, ANKLES, 1]
-    return (float(np.hypot(m.forward_m, m.leftward_m)), abs(m.peak_turn_deg),
-            float((heights.max(axis=0) - heights.min(axis=0)).mean()))
+    return float(np.hypot(m.forward_m, m.leftward_m)), abs(m.peak_turn_deg), ankle_lift(joints)
 
 
 def main() -> None:
