@@ -1038,6 +1038,45 @@ def test_decoder_stage_can_add_the_root_path_term_to_a_model_trained_without_it(
         dataclasses.replace(stage, lambda_root_path=-1.0)
 
 
+def test_the_autoencoder_can_add_its_own_root_path_term_late(small_data: Path, tmp_path: Path) -> None:
+    # As `--ae-root-path 1 --ae-root-path-from-step 12` over 20 tiny steps, on a model config without the term.
+    stage = dataclasses.replace(train_preset("autoencoder", "tiny"), log_every=1, lambda_root_path=1.0,
+                                root_path_from_step=12)
+    run = tmp_path / "run"
+    train_autoencoder(small_data, run, TINY, stage)
+    rows = [{k: float(v) for k, v in row.items() if k.startswith("ae_")}
+            for row in read_csv_rows(run / "logs" / "autoencoder_train.csv")]
+    assert len(rows) == 20
+    plain = rows[:12]
+    weighted = rows[12:]
+    for row in plain:  # the term is logged but not yet in the total
+        assert row["ae_root_path"] > 0
+        assert row["ae_total"] == pytest.approx(row["ae_reconstruction"] + 0.001 * row["ae_sparsity"]
+                                                + 0.001 * row["ae_smoothness"], rel=1e-4)
+    for row in weighted:
+        assert row["ae_total"] == pytest.approx(row["ae_reconstruction"] + 0.001 * row["ae_sparsity"]
+                                                + 0.001 * row["ae_smoothness"] + row["ae_root_path"], rel=1e-4)
+    # Validation weighs the term as the end of the run does.
+    val = read_csv_rows(run / "logs" / "autoencoder_val.csv")[-1]
+    assert float(val["val_ae_total"]) > float(val["val_ae_reconstruction"]) + float(val["val_ae_root_path"]) * 0.99
+    # A schedule resumed mid-run is the same as one run through (the weight is a function of the step).
+    stopped = tmp_path / "stopped"
+    train_autoencoder(small_data, stopped, TINY, dataclasses.replace(stage, max_steps=15))
+    train_autoencoder(small_data, stopped, TINY, stage)
+    a, b = load_weights(run / "autoencoder.safetensors"), load_weights(stopped / "autoencoder.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    # The model config is untouched, and the folder records the stage's own weight.
+    assert ModelConfig.load(run / "model_config.json").lambda_root_path == 0.0
+    recorded = json.loads((run / "train_autoencoder.json").read_text())["train_config"]
+    assert (recorded["lambda_root_path"], recorded["root_path_from_step"]) == (1.0, 12)
+    assert stage.root_path_weight(0.25, 11) == 0.0 and stage.root_path_weight(0.25, 12) == 1.0
+    for bad, match in ((dict(root_path_from_step=-1), "root_path_from_step must be >= 0"),
+                       (dict(root_path_from_step=20), "must be below max_steps"),
+                       (dict(lambda_root_path=-0.5), "lambda_root_path must be >= 0")):
+        with pytest.raises(InputError, match=match):
+            dataclasses.replace(stage, **bad)
+
+
 def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_command(small_data: Path, tmp_path: Path,
                                                                                  capsys) -> None:
     run = tmp_path / "m"
@@ -1084,3 +1123,18 @@ def test_the_generator_stage_may_set_its_recipe_on_a_folder_holding_only_the_aut
     assert_one_line_error(code, err, "posterior_mirror_ratio: 0.5 -> 0.2")
     code, _, err = run_cli(["train", "decoder", *stage], capsys)
     assert_one_line_error(code, err, "another config")
+
+
+def test_an_autoencoder_with_its_own_root_path_weight_leaves_the_generator_free_to_choose_one(
+        small_data: Path, tmp_path: Path, capsys) -> None:
+    run = tmp_path / "m"
+    stage = ["--data", str(small_data), "--preset", "tiny", "--out", str(run)]
+    assert run_cli(["train", "autoencoder", *stage, "--max-steps", "3", "--ae-root-path", "1",
+                    "--ae-root-path-from-step", "2"], capsys)[0] == 0
+    command = json.loads((run / "train_autoencoder.json").read_text())["command"]
+    assert "--ae-root-path 1.0 --ae-root-path-from-step 2" in command
+    # The autoencoder never read the model's lambda_root_path, so the generator may set it.
+    assert run_cli(["train", "generator", *stage, "--max-steps", "1", "--lambda-root-path", "0.25"], capsys)[0] == 0
+    assert ModelConfig.load(run / "model_config.json").lambda_root_path == 0.25
+    code, _, err = run_cli(["train", "generator", *stage, "--max-steps", "1", "--ae-root-path", "1"], capsys)
+    assert_one_line_error(code, err, "--ae-root-path only applies to the autoencoder stage")

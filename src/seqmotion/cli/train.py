@@ -130,6 +130,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
     extension.add_argument("--lambda-velocity", type=_non_negative_float, default=None, metavar="X",
                            help="decoder: weight of the frame-to-frame velocity term (default 1.0)")
+    extension.add_argument("--ae-root-path", type=_non_negative_float, default=None, metavar="X",
+                           help="autoencoder: weight of the root path loss in this stage (default: the model's "
+                                "--lambda-root-path); with --ae-root-path-from-step, only for the last steps")
+    extension.add_argument("--ae-root-path-from-step", type=non_negative_int, default=None, metavar="N",
+                           help="autoencoder: the root path term counts from optimiser step N on (default 0); "
+                                "added late it keeps the body accurate (docs/training.md)")
     extension.add_argument("--decoder-root-path", type=_non_negative_float, default=None, metavar="X",
                            help="decoder: weight of the root path loss in this stage (default: the model's "
                                 "--lambda-root-path); refines a decoder trained without it")
@@ -223,7 +229,9 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
             ("--max-sub-epochs", "generator", "max_sub_epochs", args.max_sub_epochs),
             ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity),
             ("--generated-weight", "decoder", "generated_weight", args.generated_weight),
-            ("--decoder-root-path", "decoder", "lambda_root_path", args.decoder_root_path)):
+            ("--decoder-root-path", "decoder", "lambda_root_path", args.decoder_root_path),
+            ("--ae-root-path", "autoencoder", "lambda_root_path", args.ae_root_path),
+            ("--ae-root-path-from-step", "autoencoder", "root_path_from_step", args.ae_root_path_from_step)):
         if value is not None:
             if args.stage != stage:
                 raise InputError(f"{flag} only applies to the {stage} stage")
@@ -253,6 +261,8 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--lambda-velocity", args.lambda_velocity),
                         ("--generated-weight", args.generated_weight),
                         ("--decoder-root-path", args.decoder_root_path),
+                        ("--ae-root-path", args.ae_root_path),
+                        ("--ae-root-path-from-step", args.ae_root_path_from_step),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs),
                         ("--max-sub-epochs", args.max_sub_epochs)):
         if value is not None:

@@ -2,7 +2,8 @@
 
 Every ``window``-frame window of every training motion (24 frames in the official recipe),
 L1 reconstruction + 0.001 · sparsity + 0.001 · smoothness (+ our root path term when the model
-config's ``lambda_root_path`` is set), Adam at 1e-4, no gradient clipping. Writes
+config's ``lambda_root_path`` or the stage's own ``lambda_root_path`` is set, from the stage's
+``root_path_from_step`` on), Adam at 1e-4, no gradient clipping. Writes
 ``autoencoder.safetensors`` (and, the first time, ``model_config.json`` and
 ``normalizer.safetensors``) into the model folder.
 """
@@ -28,7 +29,7 @@ from seqmotion.data.folders import (
 )
 from seqmotion.errors import DataFormatError
 from seqmotion.fileio import check_output_location
-from seqmotion.model import ModelConfig, MotionAutoencoder, autoencoder_loss
+from seqmotion.model import AutoencoderLosses, ModelConfig, MotionAutoencoder, autoencoder_loss
 from seqmotion.modelio.checkpoint import save_weights
 from seqmotion.modelio.pretrained import AUTOENCODER_FILE
 from seqmotion.representation import Normalizer
@@ -69,21 +70,34 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     optimizer = torch.optim.Adam(model.parameters(), lr=train_config.lr)
     device = runtime.device
 
-    def train_step(network: nn.Module, batch: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
+    # Validation always weighs the root path term as the end of the run does, so the logged
+    # validation losses compare across the step where a late term starts counting.
+    final_root_path = train_config.root_path_weight(model_config.lambda_root_path, step=2**62)
+    root_path = {"weight": train_config.root_path_weight(model_config.lambda_root_path, step=0)}
+
+    def set_root_path_weight(step: int) -> None:
+        root_path["weight"] = train_config.root_path_weight(model_config.lambda_root_path, step)
+
+    def losses_of(network: nn.Module, batch: torch.Tensor, root_path_weight: float) -> AutoencoderLosses:
         features = batch.to(device, non_blocking=True)
-        losses = autoencoder_loss(features, network(features), model_config.ae_lambda_sparsity,
-                                  model_config.ae_lambda_smooth, model_config.lambda_root_path)
+        return autoencoder_loss(features, network(features), model_config.ae_lambda_sparsity,
+                                model_config.ae_lambda_smooth, root_path_weight)
+
+    def train_step(network: nn.Module, batch: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
+        losses = losses_of(network, batch, root_path["weight"])
         return losses.total, {"loss": float(losses.total.detach()), **losses.as_floats()}
 
     def eval_step(network: nn.Module, batch: torch.Tensor) -> dict[str, float]:
-        return train_step(network, batch)[1]
+        losses = losses_of(network, batch, final_root_path)
+        return {"loss": float(losses.total), **losses.as_floats()}
 
     def save() -> None:
         save_weights(run / AUTOENCODER_FILE, model.state_dict())
 
     spec = EpochStage(stage="autoencoder", model=model, optimizer=optimizer, train_step=train_step,
                       eval_step=eval_step, save_weights=save, train_set=train_set, val_set=val_set,
-                      collate=collate_windows, weights=run / AUTOENCODER_FILE, data_info=data_info)
+                      collate=collate_windows, weights=run / AUTOENCODER_FILE, data_info=data_info,
+                      before_step=set_root_path_weight)
     return run_epoch_stage(spec, train_config, runtime, run, resume=resume, tensorboard=tensorboard, command=command,
                            started=started)
 

@@ -101,13 +101,33 @@ class AutoencoderTrainConfig(StageTrainConfig):
     """Stage 1, T2M's ``Decomp_SP001_SM001_H512``: windows of ``window`` frames, Adam, no clipping."""
 
     config_label = "autoencoder training config"
+    # Added after version 1 was released; these values reproduce the runs written before.
+    added_field_defaults = MappingProxyType({"lambda_root_path": None, "root_path_from_step": 0})
 
     window: int = 24
+    # The root path term's weight in this stage (None: the model config's ``lambda_root_path``),
+    # and the step from which it counts (0: from the start). Trained with the term from the
+    # start, the autoencoder turns right but loses body accuracy (15 mm against 8 mm); added for
+    # the last 1,000 of 16,000 steps it turns right at 8.5 mm (docs/training.md, "Fifth try").
+    lambda_root_path: float | None = None
+    root_path_from_step: int = 0
 
     def validate(self) -> None:
         super().validate()
         if self.window < 4 or self.window % 4:
             raise InputError(f"window must be a positive multiple of 4 frames, got {self.window}")
+        if self.lambda_root_path is not None and not self.lambda_root_path >= 0:
+            raise InputError(f"lambda_root_path must be >= 0, got {self.lambda_root_path}")
+        if self.root_path_from_step < 0:
+            raise InputError(f"root_path_from_step must be >= 0, got {self.root_path_from_step}")
+        if self.max_steps is not None and self.root_path_from_step >= self.max_steps:
+            raise InputError(f"root_path_from_step ({self.root_path_from_step}) must be below max_steps "
+                             f"({self.max_steps}), or the root path term never counts")
+
+    def root_path_weight(self, model_weight: float, step: int) -> float:
+        """The root path term's weight at optimiser step ``step`` (0-based) of this stage."""
+        weight = model_weight if self.lambda_root_path is None else self.lambda_root_path
+        return weight if step >= self.root_path_from_step else 0.0
 
 
 @dataclasses.dataclass(frozen=True)

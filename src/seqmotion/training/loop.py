@@ -111,7 +111,8 @@ class TrainingLoop:
     def __init__(self, *, stage: str, model: nn.Module, optimizer: torch.optim.Optimizer,
                  config: StageTrainConfig, runtime: Runtime, run_dir: Path, train_step: TrainStep,
                  eval_step: EvalStep, save_weights: Callable[[], None],
-                 clip_groups: Sequence[Sequence[nn.Parameter]] | None = None, tensorboard: bool = False) -> None:
+                 clip_groups: Sequence[Sequence[nn.Parameter]] | None = None, tensorboard: bool = False,
+                 before_step: Callable[[int], None] | None = None) -> None:
         self.stage = stage
         self.model = model
         self.optimizer = optimizer
@@ -121,6 +122,7 @@ class TrainingLoop:
         self.train_step_fn = train_step
         self.eval_step_fn = eval_step
         self.save_weights_fn = save_weights
+        self.before_step_fn = before_step
         trainable = [p for p in model.parameters() if p.requires_grad]
         self.clip_groups = [list(g) for g in clip_groups] if clip_groups is not None else [trainable]
         self.network: nn.Module = model
@@ -318,6 +320,8 @@ class TrainingLoop:
 
     def _optimizer_step(self, batch: Any) -> dict[str, float]:
         amp = self.runtime.use_amp
+        if self.before_step_fn is not None:
+            self.before_step_fn(self.state.step)
         with torch.autocast(device_type="cuda", dtype=torch.float16, enabled=amp):
             loss, metrics = self.train_step_fn(self.network, batch)
         self.optimizer.zero_grad(set_to_none=True)
@@ -445,6 +449,9 @@ class EpochStage:
     collate: Callable[[list], Any]
     weights: Path  # the file (or folder) save_weights writes, for the result
     data_info: Mapping[str, Any]
+    # Called with the number of optimiser steps done before each training step: a loss
+    # schedule (the autoencoder's late root path term) that stays right across a resume.
+    before_step: Callable[[int], None] | None = None
 
 
 def run_epoch_stage(spec: EpochStage, config: StageTrainConfig, runtime: Runtime, run_dir: Path, *,
@@ -459,7 +466,7 @@ def run_epoch_stage(spec: EpochStage, config: StageTrainConfig, runtime: Runtime
     setup_s = time.perf_counter() - started
     loop = TrainingLoop(stage=spec.stage, model=spec.model, optimizer=spec.optimizer, config=config, runtime=runtime,
                         run_dir=run_dir, train_step=spec.train_step, eval_step=spec.eval_step,
-                        save_weights=spec.save_weights, tensorboard=tensorboard)
+                        save_weights=spec.save_weights, tensorboard=tensorboard, before_step=spec.before_step)
     if resume:
         loop.resume()
     write_stage_record(run_dir, config, spec.data_info, runtime, None, command)

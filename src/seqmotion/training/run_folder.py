@@ -20,10 +20,10 @@ import torch
 from torch import nn
 
 from seqmotion import __version__
-from seqmotion.errors import InputError
+from seqmotion.errors import CheckpointError, InputError
 from seqmotion.model.config import AUTOENCODER_FIELDS, ModelConfig
 from seqmotion.model.text_cache import FrozenTextFeatureCache, build_text_feature_cache
-from seqmotion.modelio.checkpoint import save_json
+from seqmotion.modelio.checkpoint import load_json, save_json
 from seqmotion.modelio.pretrained import (
     AUTOENCODER_FILE,
     DECODER_FILE,
@@ -78,7 +78,7 @@ def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runt
         saved = ModelConfig.load(path)
         differences = config_differences(saved, model_config)
         if (differences and stage == "generator" and _holds_only_the_autoencoder(run_dir)
-                and not AUTOENCODER_FIELDS.intersection(changed_fields(saved, model_config))):
+                and not _autoencoder_read_fields(run_dir).intersection(changed_fields(saved, model_config))):
             log.info("%s: the generator stage sets %s", run_dir, "; ".join(differences))
             if runtime.is_main:
                 model_config.save(path)
@@ -93,6 +93,23 @@ def prepare_model_folder(run_dir: Path, model_config: ModelConfig, runtime: Runt
     if runtime.is_main:
         run_dir.mkdir(parents=True, exist_ok=True)
         model_config.save(path)
+
+
+def _autoencoder_read_fields(run_dir: Path) -> frozenset[str]:
+    """The model config fields the folder's autoencoder was trained with.
+
+    An autoencoder stage that set its own root path weight (``train_autoencoder.json``) never
+    read the model's ``lambda_root_path``, so the generator may still choose that one.
+    """
+    record_path = run_dir / "train_autoencoder.json"
+    if record_path.is_file():
+        try:
+            own_weight = load_json(record_path).get("train_config", {}).get("lambda_root_path")
+        except (CheckpointError, AttributeError):
+            own_weight = None  # an unreadable record protects every field
+        if own_weight is not None:
+            return AUTOENCODER_FIELDS - {"lambda_root_path"}
+    return AUTOENCODER_FIELDS
 
 
 def _holds_only_the_autoencoder(run_dir: Path) -> bool:
