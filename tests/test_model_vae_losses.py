@@ -15,6 +15,7 @@ from seqmotion.model.losses import (
     generator_losses,
     loss_weights,
     masked_smooth_l1,
+    motion_amplitude_loss,
     root_path_loss,
     transition_loss,
 )
@@ -89,9 +90,11 @@ def test_transition_loss_is_zero_only_for_matching_frames() -> None:
 def test_loss_weights_of_equation_6() -> None:
     cfg = ModelConfig.preset("tiny")
     one = torch.tensor(1.0)
-    terms = {"code": one, "motion": 2 * one, "kl": 3 * one, "transition": 4 * one, "root_path": 5 * one}
-    # The paper's weights: the root path term (ours) is off.
-    assert loss_weights(cfg) == {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0}
+    terms = {"code": one, "motion": 2 * one, "kl": 3 * one, "transition": 4 * one, "root_path": 5 * one,
+             "amplitude": 6 * one}
+    # The paper's weights: the root path and amplitude terms (ours) are off.
+    assert loss_weights(cfg) == {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0,
+                                 "amplitude": 0.0}
     losses = combine_losses(terms, loss_weights(cfg))
     assert torch.isclose(losses.total, torch.tensor(1 + 2 + 0.01 * 3 + 0.1 * 4))
     no_trans = combine_losses(terms, loss_weights(dataclasses.replace(cfg, lambda_trans=0.0)))
@@ -100,16 +103,19 @@ def test_loss_weights_of_equation_6() -> None:
     with_path = combine_losses(terms, loss_weights(dataclasses.replace(cfg, lambda_root_path=0.5)))
     assert torch.isclose(with_path.total, losses.total + 2.5)
     assert with_path.as_floats()["loss_root_path"] == 5.0
+    with_amplitude = combine_losses(terms, loss_weights(dataclasses.replace(cfg, lambda_amplitude=0.5)))
+    assert torch.isclose(with_amplitude.total, losses.total + 3.0)
+    assert with_amplitude.as_floats()["loss_amplitude"] == 6.0
 
 
 def test_combine_losses_refuses_a_missing_or_unknown_term() -> None:
     one = torch.tensor(1.0)
-    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0}
+    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0, "amplitude": 0.0}
     with pytest.raises(ValueError, match=r"the generator loss has the terms"):
         combine_losses({"code": one, "motion": one, "kl": one, "transition": one}, weights)
     with pytest.raises(ValueError, match=r"the generator loss has the terms"):
-        combine_losses({"code": one, "motion": one, "kl": one, "transition": one, "root_path": one, "extra": one},
-                       weights)
+        combine_losses({"code": one, "motion": one, "kl": one, "transition": one, "root_path": one,
+                        "amplitude": one, "extra": one}, weights)
 
 
 def test_generator_losses_assemble_equation_6_from_masked_terms() -> None:
@@ -118,7 +124,7 @@ def test_generator_losses_assemble_equation_6_from_masked_terms() -> None:
     motion, target_motion = torch.zeros(2, 12, 5), torch.full((2, 12, 5), 0.5)
     frame_valid = torch.ones(2, 12, dtype=torch.bool)
     same = (torch.zeros(2, 3, 6), torch.zeros(2, 3, 6))
-    weights = {"code": 1.0, "motion": 2.0, "kl": 0.5, "transition": 0.1, "root_path": 0.0}
+    weights = {"code": 1.0, "motion": 2.0, "kl": 0.5, "transition": 0.1, "root_path": 0.0, "amplitude": 0.0}
     losses = generator_losses(codes, target, code_valid, motion, target_motion, frame_valid, same, same,
                               torch.tensor(0.3), weights)
     # SmoothL1 of 1 is 0.5 (masked entries ignored), of 0.5 is 0.125; the KL of equal Gaussians is 0.
@@ -167,7 +173,7 @@ def test_generator_losses_add_the_root_path_term_only_when_weighted() -> None:
     target_motion[..., 0] = 1.0
     frame_valid = torch.ones(1, 12, dtype=torch.bool)
     same = (torch.zeros(1, 3, 6), torch.zeros(1, 3, 6))
-    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0}
+    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0, "amplitude": 0.0}
     off = generator_losses(codes, codes, code_valid, motion, target_motion, frame_valid, same, same,
                            torch.tensor(0.0), weights)
     on = generator_losses(codes, codes, code_valid, motion, target_motion, frame_valid, same, same,
@@ -176,3 +182,46 @@ def test_generator_losses_add_the_root_path_term_only_when_weighted() -> None:
     expected = root_path_loss(motion, target_motion, frame_valid)
     assert torch.isclose(on.root_path, expected) and float(expected) > 0
     assert torch.isclose(on.total, off.total + 2.0 * expected)
+
+
+def test_amplitude_loss_punishes_a_glide_but_not_a_stride_out_of_phase() -> None:
+    frames = torch.arange(40, dtype=torch.float32)
+    stride = torch.sin(frames * 2 * torch.pi / 20)  # a 1 s gait cycle on one channel
+    target = torch.zeros(1, 40, 3)
+    target[0, :, 0] = stride
+    shifted = torch.zeros(1, 40, 3)
+    shifted[0, :, 0] = torch.sin(frames * 2 * torch.pi / 20 + 1.5)  # the same stride, another phase
+    glide = torch.zeros(1, 40, 3)  # the mean pose: what a frame-by-frame loss prefers under phase doubt
+    valid = torch.ones(1, 40, dtype=torch.bool)
+    out_of_phase = float(motion_amplitude_loss(shifted, target, valid))
+    gliding = float(motion_amplitude_loss(glide, target, valid))
+    assert out_of_phase < 0.01 and gliding > 0.2  # spread of a unit sine: 0.707, over 3 channels
+    # The frame-by-frame loss says the opposite: the glide is closer than the shifted stride.
+    assert float(masked_smooth_l1(glide, target, valid)) < float(masked_smooth_l1(shifted, target, valid))
+    # Padded frames do not count; a sample with fewer than 2 real frames is left out.
+    padded_target = torch.cat([target, torch.full((1, 8, 3), 50.0)], dim=1)
+    padded_glide = torch.cat([glide, torch.zeros(1, 8, 3)], dim=1)
+    mask = torch.cat([valid, torch.zeros(1, 8, dtype=torch.bool)], dim=1)
+    assert torch.isclose(motion_amplitude_loss(padded_glide, padded_target, mask), torch.tensor(gliding), rtol=1e-5)
+    two = torch.cat([padded_glide, padded_glide]), torch.cat([padded_target, padded_target])
+    one_frame = torch.cat([mask, torch.zeros(1, 48, dtype=torch.bool)])
+    one_frame[1, 0] = True
+    assert torch.isclose(motion_amplitude_loss(*two, one_frame), torch.tensor(gliding), rtol=1e-5)
+    loss = motion_amplitude_loss(glide.requires_grad_(), target, valid)
+    loss.backward()
+    assert torch.isfinite(glide.grad).all()  # a still channel keeps a finite gradient
+
+
+def test_generator_losses_need_the_amplitude_term_when_it_is_weighted() -> None:
+    codes = torch.zeros(1, 3, 4)
+    code_valid = torch.ones(1, 3, dtype=torch.bool)
+    motion = torch.zeros(1, 12, 5)
+    frame_valid = torch.ones(1, 12, dtype=torch.bool)
+    same = (torch.zeros(1, 3, 6), torch.zeros(1, 3, 6))
+    weights = {"code": 1.0, "motion": 1.0, "kl": 0.01, "transition": 0.1, "root_path": 0.0, "amplitude": 2.0}
+    with pytest.raises(ValueError, match="amplitude term is weighted"):
+        generator_losses(codes, codes, code_valid, motion, motion, frame_valid, same, same, torch.tensor(0.0),
+                         weights)
+    on = generator_losses(codes, codes, code_valid, motion, motion, frame_valid, same, same, torch.tensor(0.0),
+                          weights, torch.tensor(0.25))
+    assert torch.isclose(on.total, torch.tensor(0.5)) and float(on.amplitude) == 0.25

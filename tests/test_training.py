@@ -999,8 +999,8 @@ def test_generator_and_decoder_stages_train_with_a_mirrored_posterior(small_data
 
 def test_every_stage_trains_with_the_root_path_loss_and_the_feedback_gradient(small_data: Path,
                                                                              tmp_path: Path) -> None:
-    # As the shipped recipe's `--lambda-root-path 0.25 --feedback-gradient`, given to every stage.
-    config = dataclasses.replace(TINY, lambda_root_path=0.25, feedback_gradient=True)
+    # As `--lambda-root-path 0.25 --feedback-gradient --lambda-amplitude 0.5`, given to every stage.
+    config = dataclasses.replace(TINY, lambda_root_path=0.25, feedback_gradient=True, lambda_amplitude=0.5)
     run = tmp_path / "run"
     train_autoencoder(small_data, run, config, train_preset("autoencoder", "tiny"))
     ae_rows = read_csv_rows(run / "logs" / "autoencoder_train.csv")
@@ -1012,7 +1012,7 @@ def test_every_stage_trains_with_the_root_path_loss_and_the_feedback_gradient(sm
     result = train_generator(small_data, run, config, tiny_generator_config(epochs=1),
                              text_features=fake_cache(config))
     assert result.steps > 0 and np.isfinite(result.metrics["val_loss"])
-    assert result.metrics["train_loss_root_path"] > 0
+    assert result.metrics["train_loss_root_path"] > 0 and result.metrics["train_loss_amplitude"] > 0
     saved = ModelConfig.load(run / "model_config.json")
     assert (saved.lambda_root_path, saved.feedback_gradient) == (0.25, True)
     refined = train_decoder(small_data, run, config, train_preset("decoder", "tiny"), text_features=fake_cache(config))
@@ -1080,14 +1080,16 @@ def test_the_autoencoder_can_add_its_own_root_path_term_late(small_data: Path, t
 def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_command(small_data: Path, tmp_path: Path,
                                                                                  capsys) -> None:
     run = tmp_path / "m"
-    options = ["--lambda-root-path", "0.25", "--feedback-gradient", "--teacher-forcing", "0.8"]
+    options = ["--lambda-root-path", "0.25", "--feedback-gradient", "--teacher-forcing", "0.8",
+               "--lambda-amplitude", "0.5"]
     assert run_cli(["train", "autoencoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
                     "--max-steps", "2", *options], capsys)[0] == 0
     saved = ModelConfig.load(run / "model_config.json")
     assert (saved.lambda_root_path, saved.feedback_gradient, saved.teacher_forcing_ratio) == (0.25, True, 0.8)
     command = json.loads((run / "train_autoencoder.json").read_text())["command"]
     assert "--lambda-root-path 0.25" in command and "--feedback-gradient" in command
-    assert "--teacher-forcing 0.8" in command
+    assert "--teacher-forcing 0.8" in command and "--lambda-amplitude 0.5" in command
+    assert saved.lambda_amplitude == 0.5
     # Every stage of a folder shares one config: a generator run without the options is refused.
     code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
                             "--max-steps", "1"], capsys)

@@ -118,6 +118,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 "1.2 s) in every stage's motion reconstruction; without it turns come out "
                                 "shrunk (default 0, the paper; pass the same value to every stage; "
                                 "docs/training.md)")
+    extension.add_argument("--lambda-amplitude", type=_non_negative_float, default=None, metavar="X",
+                           help="generator: weight of the amplitude loss (each channel's spread over a segment "
+                                "against the target's), which asks a free-running rollout to keep stepping "
+                                "(default 0, the paper; docs/training.md)")
     extension.add_argument("--teacher-forcing", type=_non_negative_float, default=None, metavar="P",
                            help="generator: share of training segments fed the target's previous code instead of "
                                 "their own (default 0.4, T2M's; docs/training.md)")
@@ -161,6 +165,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--posterior-mirror", args.posterior_mirror is not None),
                                    ("--posterior-travel-scale", args.posterior_travel_scale is not None),
                                    ("--lambda-root-path", args.lambda_root_path is not None),
+                                   ("--lambda-amplitude", args.lambda_amplitude is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words),
                                    ("--feedback-gradient", args.feedback_gradient),
@@ -202,6 +207,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["posterior_travel_scale"] = args.posterior_travel_scale
     if args.lambda_root_path is not None:
         changes["lambda_root_path"] = args.lambda_root_path
+    if args.lambda_amplitude is not None:
+        changes["lambda_amplitude"] = args.lambda_amplitude
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.feedback_gradient:
@@ -256,6 +263,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--posterior-mirror", args.posterior_mirror),
                         ("--posterior-travel-scale", args.posterior_travel_scale),
                         ("--lambda-root-path", args.lambda_root_path),
+                        ("--lambda-amplitude", args.lambda_amplitude),
                         ("--teacher-forcing", args.teacher_forcing),
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),

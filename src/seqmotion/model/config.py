@@ -75,7 +75,7 @@ class ModelConfig(VersionedConfig):
         "fusion_previous_words": False, "prior_ratio": 0.0, "prior_path_scope": "all", "posterior_mirror_ratio": 0.0,
         "time_to_arrival": "remaining", "flip_backward_words": False, "first_query": "global",
         "attention_padding_mask": True, "curriculum_min_stage_items": 1, "validation_latent": "prior",
-        "posterior_travel_scale": 1.0, "lambda_root_path": 0.0,
+        "posterior_travel_scale": 1.0, "lambda_root_path": 0.0, "lambda_amplitude": 0.0,
         "feedback_gradient": False,
     })
 
@@ -135,6 +135,10 @@ class ModelConfig(VersionedConfig):
     # generator's and the decoder refinement's motion reconstruction. Without it the per-frame
     # L1 shrinks turns: the autoencoder gave back 180-degree turns as 45-60 degree ones.
     lambda_root_path: float = 0.0
+    # Not in the paper (0 = off): weight of the amplitude loss (model.losses.motion_amplitude_loss:
+    # each channel's spread over a segment against the target's) in the generator's loss, which
+    # asks a free-running rollout for the target's stepping without asking for its gait phase.
+    lambda_amplitude: float = 0.0
 
     # Training schedule that the trainer reads (teacher forcing, segmented training).
     teacher_forcing_ratio: float = 0.4

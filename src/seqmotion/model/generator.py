@@ -40,7 +40,13 @@ from seqmotion.model.autoencoder import MotionAutoencoder
 from seqmotion.model.config import ModelConfig
 from seqmotion.model.fusion import FusionMemory, SemanticFusion
 from seqmotion.model.layers import length_mask, no_gradient_to
-from seqmotion.model.losses import GeneratorLosses, generator_losses, loss_weights, transition_loss
+from seqmotion.model.losses import (
+    GeneratorLosses,
+    generator_losses,
+    loss_weights,
+    motion_amplitude_loss,
+    transition_loss,
+)
 from seqmotion.model.text import GlobalTextProjection, LocalTextEncoder
 from seqmotion.model.text_cache import FrozenTextFeatureCache
 from seqmotion.model.transition import TransitionReasoner
@@ -462,9 +468,16 @@ class SequentialMotionGenerator(nn.Module):
         def cat(name: str) -> torch.Tensor:
             return torch.cat([getattr(p, name) for p in predictions], dim=1)
 
+        weights = loss_weights(self.config)
+        amplitude = None
+        if weights["amplitude"] > 0:  # per segment: a pair's two actions have spreads of their own
+            amplitude = torch.stack([
+                motion_amplitude_loss(p.motion, b.motion[:, : p.motion.shape[1]].to(p.motion),
+                                      length_mask(p.num_snippets * self.config.unit_length, p.motion.shape[1]))
+                for p, b in zip(predictions, batches, strict=True)]).mean()
         return generator_losses(cat("codes"), cat("target_codes"), code_valid, cat("motion"), target_motion,
                                 frame_valid, (cat("mu_posterior"), cat("logvar_posterior")),
-                                (cat("mu_prior"), cat("logvar_prior")), transition, loss_weights(self.config))
+                                (cat("mu_prior"), cat("logvar_prior")), transition, weights, amplitude)
 
     def _draw_teacher_forcing(self, override: bool | None) -> bool:
         if override is not None:

@@ -9,7 +9,8 @@ KL(posterior || prior) summed over the latent dims and averaged over steps. Defa
 λ_mot = 1, λ_KL = 0.01, λ_Trans = 0.1 ("LV1LT1LK001LA01").
 
 Not in the paper: a fifth term, λ_root_path · :func:`root_path_loss` on the decoded motion
-(``lambda_root_path``, 0 in the paper's recipe: the total is then Eq. 6 exactly).
+(``lambda_root_path``), and a sixth, λ_amplitude · :func:`motion_amplitude_loss` (``lambda_amplitude``);
+both 0 in the paper's recipe, whose total is then Eq. 6 exactly.
 
 Deliberate change: padded steps / frames are left out by a mask, and every term is a mean over
 the real entries. The official code copies the target into the padded part (zero loss there) but
@@ -75,6 +76,30 @@ def root_path_loss(prediction: torch.Tensor, target: torch.Tensor, valid: torch.
     return _masked_mean(per_position, valid)
 
 
+def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """L1 between each channel's spread over a segment in the prediction and in the target: not in the paper.
+
+    ``prediction`` / ``target`` (B, T, D) are one segment each, ``valid`` (B, T) their real
+    frames; the spread is the standard deviation over the valid frames, per sample and channel,
+    and the loss its mean absolute difference over samples (with >= 2 frames) and channels. Why:
+    a free-running rollout drifts out of the target's gait phase, and against a frame-by-frame
+    target the best answer to an unknown phase is the mean pose, a figure that glides (the shipped
+    generator, fed its own codes, lifted the ankles 5 cm a stride against the corpus's 10 cm,
+    docs/training.md). A stride's spread does not depend on its phase, so this term asks for the
+    stepping without asking for the phase.
+    """
+    weights = valid.to(prediction.dtype).unsqueeze(-1)
+    frames = weights.sum(dim=1)  # (B, 1)
+
+    def spread(motion: torch.Tensor) -> torch.Tensor:
+        mean = (motion * weights).sum(dim=1) / frames.clamp_min(1.0)
+        variance = ((motion - mean.unsqueeze(1)).pow(2) * weights).sum(dim=1) / frames.clamp_min(1.0)
+        return (variance + 1e-6).sqrt()  # the epsilon keeps the gradient finite on a still channel
+
+    per_sample = (spread(prediction) - spread(target)).abs().mean(dim=-1)
+    return _masked_mean(per_sample, frames.squeeze(-1) >= 2)
+
+
 def _masked_mean(values: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
     weights = valid.to(values.dtype)
     return (values * weights).sum() / weights.sum().clamp_min(1.0)
@@ -82,8 +107,8 @@ def _masked_mean(values: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
 
 @dataclasses.dataclass(frozen=True)
 class GeneratorLosses:
-    """The four terms of Eq. 6, our root path term and their weighted sum (``total`` is what to
-    backpropagate)."""
+    """The four terms of Eq. 6, our root path and amplitude terms and their weighted sum (``total``
+    is what to backpropagate)."""
 
     total: torch.Tensor
     code: torch.Tensor
@@ -91,26 +116,29 @@ class GeneratorLosses:
     kl: torch.Tensor
     transition: torch.Tensor
     root_path: torch.Tensor
+    amplitude: torch.Tensor
 
     def as_floats(self) -> dict[str, float]:
-        """Plain numbers for logging: loss, loss_code, loss_motion, loss_kl, loss_transition, loss_root_path."""
+        """Plain numbers for logging: loss, loss_code, loss_motion, loss_kl, loss_transition, loss_root_path,
+        loss_amplitude."""
         return {("loss" if f.name == "total" else f"loss_{f.name}"): float(getattr(self, f.name).detach())
                 for f in dataclasses.fields(self)}
 
 
 LossWeights = Mapping[str, float]
-"""λ of each term by name: Eq. 6's ``code``, ``motion``, ``kl``, ``transition``, and ``root_path``."""
-LOSS_TERMS: tuple[str, ...] = ("code", "motion", "kl", "transition", "root_path")
+"""λ of each term by name: Eq. 6's ``code``, ``motion``, ``kl``, ``transition``, and ``root_path``, ``amplitude``."""
+LOSS_TERMS: tuple[str, ...] = ("code", "motion", "kl", "transition", "root_path", "amplitude")
 
 
 def loss_weights(config: ModelConfig) -> dict[str, float]:
     """The config's λ of every term, as the one mapping the total is weighted with."""
     return {"code": config.lambda_code, "motion": config.lambda_motion, "kl": config.lambda_kl,
-            "transition": config.lambda_trans, "root_path": config.lambda_root_path}
+            "transition": config.lambda_trans, "root_path": config.lambda_root_path,
+            "amplitude": config.lambda_amplitude}
 
 
 def combine_losses(terms: Mapping[str, torch.Tensor], weights: LossWeights) -> GeneratorLosses:
-    """Eq. 6 (and the root path term): the weighted sum of the terms, in :data:`LOSS_TERMS` order."""
+    """Eq. 6 (and our two terms): the weighted sum of the terms, in :data:`LOSS_TERMS` order."""
     if set(terms) != set(LOSS_TERMS) or set(weights) != set(LOSS_TERMS):
         raise ValueError(f"the generator loss has the terms {LOSS_TERMS}; got {sorted(terms)} "
                          f"weighted by {sorted(weights)}")
@@ -121,13 +149,18 @@ def combine_losses(terms: Mapping[str, torch.Tensor], weights: LossWeights) -> G
 def generator_losses(codes: torch.Tensor, target_codes: torch.Tensor, code_valid: torch.Tensor,
                      motion: torch.Tensor, target_motion: torch.Tensor, frame_valid: torch.Tensor,
                      posterior: tuple[torch.Tensor, torch.Tensor], prior: tuple[torch.Tensor, torch.Tensor],
-                     transition: torch.Tensor, weights: LossWeights) -> GeneratorLosses:
-    """Every term of Eq. 6 and the root path term from one rollout's outputs, and their weighted sum.
+                     transition: torch.Tensor, weights: LossWeights,
+                     amplitude: torch.Tensor | None = None) -> GeneratorLosses:
+    """Every term of Eq. 6 and our two from one rollout's outputs, and their weighted sum.
 
     ``codes`` / ``target_codes`` (B, N, C) and the posterior's and prior's (μ, log σ²) per step are
     masked by ``code_valid`` (B, N); ``motion`` / ``target_motion`` (B, T, D) by ``frame_valid``
-    (B, T); ``transition`` is Eq. 5 (:func:`transition_loss`, zero for a lone segment).
+    (B, T); ``transition`` is Eq. 5 (:func:`transition_loss`, zero for a lone segment), and
+    ``amplitude`` the segments' :func:`motion_amplitude_loss` (per segment, so the caller's; None
+    when its weight is 0).
     """
+    if weights["amplitude"] > 0 and amplitude is None:
+        raise ValueError("the amplitude term is weighted but was not computed")
     terms = {
         "code": masked_smooth_l1(codes, target_codes, code_valid),
         "motion": masked_smooth_l1(motion, target_motion, frame_valid),
@@ -136,5 +169,6 @@ def generator_losses(codes: torch.Tensor, target_codes: torch.Tensor, code_valid
         # Skipped when off, so the paper's recipe computes nothing more than before.
         "root_path": (root_path_loss(motion, target_motion, frame_valid) if weights["root_path"] > 0
                       else motion.new_zeros(())),
+        "amplitude": amplitude if amplitude is not None else motion.new_zeros(()),
     }
     return combine_losses(terms, weights)

@@ -1,0 +1,84 @@
+"""Does each model do what a plain sentence says? Side by side over seeds, as a new user would try it.
+
+    .venv/bin/python benchmarks/plain_prompts.py --model default --model OTHER_FOLDER [--seeds 8]
+
+For every prompt below and every seed 0..N-1 (one text per generation, the duration given), the
+measure a user would check (:func:`seqmotion.evaluation.label_following.measure_segment`):
+
+* "a person turns left / right ninety degrees": the body's peak turn (degrees, left positive);
+* "a person walks forward": metres travelled along the first frame's facing, and the ankles'
+  height range per segment (the stepping a gliding walk lacks; the corpus lifts about 10 cm);
+* "kicks with the left / right leg": which leg acts (``acting_side``), L or R.
+
+Prints one table per measure, a row per model, and a summary row of how many seeds pass: a turn
+within 30 degrees of its angle with the right sign, a walk of at least 70% of 4 s at 1 m/s, a
+kick with the named leg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+
+import numpy as np
+
+from seqmotion.data.labels import Side
+from seqmotion.evaluation.context import acting_side
+from seqmotion.evaluation.label_following import measure_segment
+from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
+
+ANKLES = (7, 8)
+TURNS = (("a person turns left ninety degrees", 90.0), ("a person turns right ninety degrees", -90.0))
+WALK = ("a person walks forward", 4.0)
+KICKS = (("a person kicks with the left leg", Side.LEFT), ("a person kicks with the right leg", Side.RIGHT))
+
+
+def _one(pipe: SequentialMotionPipeline, text: str, seconds: float, seed: int) -> np.ndarray:
+    return pipe([text], [seconds], GenerationOptions(seed=seed)).motions[0].joints
+
+
+def measure_model(model: str, seeds: int) -> dict[str, list]:
+    """Every measure of the module docstring for ``model``, one value per seed."""
+    pipe = SequentialMotionPipeline.from_pretrained(model, device="cpu")
+    rows: dict[str, list] = {}
+    for text, _ in TURNS:
+        rows[text] = [measure_segment(_one(pipe, text, 3.0, s)).peak_turn_deg for s in range(seeds)]
+    walks = [_one(pipe, WALK[0], WALK[1], s) for s in range(seeds)]
+    rows["walk_m"] = [measure_segment(j).forward_m for j in walks]
+    rows["ankle_lift_cm"] = [100 * float(np.ptp(j[:, ANKLES, 1], axis=0).mean()) for j in walks]
+    for text, _ in KICKS:
+        rows[text] = [acting_side(_one(pipe, text, 3.0, s), "kick").name[0] for s in range(seeds)]
+    return rows
+
+
+def passes(rows: dict[str, list]) -> dict[str, int]:
+    """How many seeds do what the prompt says, per prompt."""
+    counts = {text: sum(np.sign(v) == np.sign(angle) and abs(v - angle) <= 30 for v in rows[text])
+              for text, angle in TURNS}
+    counts[WALK[0]] = sum(m >= 0.7 * WALK[1] for m in rows["walk_m"])
+    counts.update({text: sum(side == want.name[0] for side in rows[text]) for text, want in KICKS})
+    return counts
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", action="append", required=True, help="model name or folder (repeat to compare)")
+    parser.add_argument("--seeds", type=int, default=8)
+    args = parser.parse_args()
+    logging.disable(logging.WARNING)
+    measured = {model: measure_model(model, args.seeds) for model in args.model}
+    for key in next(iter(measured.values())):
+        print(f"\n{key}")
+        for model, rows in measured.items():
+            values = rows[key]
+            shown = " ".join(v if isinstance(v, str) else f"{v:.0f}" if "ninety" in key else f"{v:.1f}"
+                             for v in values)
+            print(f"  {model:<40} {shown}")
+    print(f"\nseeds (of {args.seeds}) that do what the text says")
+    for model, rows in measured.items():
+        print(f"  {model:<40} " + "  ".join(f"{text.removeprefix('a person ')}: {n}"
+                                           for text, n in passes(rows).items()))
+
+
+if __name__ == "__main__":
+    main()
