@@ -1041,9 +1041,12 @@ def test_decoder_stage_can_add_the_root_path_term_to_a_model_trained_without_it(
 def test_the_autoencoder_can_add_its_own_root_path_term_late(small_data: Path, tmp_path: Path) -> None:
     # As `--ae-root-path 1 --ae-root-path-from-step 12` over 20 tiny steps, on a model config without the term.
     stage = dataclasses.replace(train_preset("autoencoder", "tiny"), log_every=1, lambda_root_path=1.0,
-                                root_path_from_step=12)
+                                root_path_from_step=12, root_path_lr=1e-4)
     run = tmp_path / "run"
     train_autoencoder(small_data, run, TINY, stage)
+    # The late phase runs at its own learning rate.
+    logged_lr = [float(row["lr"]) for row in read_csv_rows(run / "logs" / "autoencoder_train.csv")]
+    assert logged_lr == [stage.lr] * 12 + [1e-4] * 8
     rows = [{k: float(v) for k, v in row.items() if k.startswith("ae_")}
             for row in read_csv_rows(run / "logs" / "autoencoder_train.csv")]
     assert len(rows) == 20
@@ -1072,7 +1075,8 @@ def test_the_autoencoder_can_add_its_own_root_path_term_late(small_data: Path, t
     assert stage.root_path_weight(0.25, 11) == 0.0 and stage.root_path_weight(0.25, 12) == 1.0
     for bad, match in ((dict(root_path_from_step=-1), "root_path_from_step must be >= 0"),
                        (dict(root_path_from_step=20), "must be below max_steps"),
-                       (dict(lambda_root_path=-0.5), "lambda_root_path must be >= 0")):
+                       (dict(lambda_root_path=-0.5), "lambda_root_path must be >= 0"),
+                       (dict(root_path_lr=0.0), "root_path_lr must be > 0")):
         with pytest.raises(InputError, match=match):
             dataclasses.replace(stage, **bad)
 

@@ -140,6 +140,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     extension.add_argument("--ae-root-path-from-step", type=non_negative_int, default=None, metavar="N",
                            help="autoencoder: the root path term counts from optimiser step N on (default 0); "
                                 "added late it keeps the body accurate (docs/training.md)")
+    extension.add_argument("--ae-root-path-lr", type=float, default=None, metavar="LR",
+                           help="autoencoder: the learning rate from --ae-root-path-from-step on (default: the "
+                                "preset's)")
     extension.add_argument("--decoder-root-path", type=_non_negative_float, default=None, metavar="X",
                            help="decoder: weight of the root path loss in this stage (default: the model's "
                                 "--lambda-root-path); refines a decoder trained without it")
@@ -238,7 +241,8 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
             ("--generated-weight", "decoder", "generated_weight", args.generated_weight),
             ("--decoder-root-path", "decoder", "lambda_root_path", args.decoder_root_path),
             ("--ae-root-path", "autoencoder", "lambda_root_path", args.ae_root_path),
-            ("--ae-root-path-from-step", "autoencoder", "root_path_from_step", args.ae_root_path_from_step)):
+            ("--ae-root-path-from-step", "autoencoder", "root_path_from_step", args.ae_root_path_from_step),
+            ("--ae-root-path-lr", "autoencoder", "root_path_lr", args.ae_root_path_lr)):
         if value is not None:
             if args.stage != stage:
                 raise InputError(f"{flag} only applies to the {stage} stage")
@@ -271,6 +275,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--decoder-root-path", args.decoder_root_path),
                         ("--ae-root-path", args.ae_root_path),
                         ("--ae-root-path-from-step", args.ae_root_path_from_step),
+                        ("--ae-root-path-lr", args.ae_root_path_lr),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs),
                         ("--max-sub-epochs", args.max_sub_epochs)):
         if value is not None:

@@ -3,7 +3,7 @@
 Every ``window``-frame window of every training motion (24 frames in the official recipe),
 L1 reconstruction + 0.001 · sparsity + 0.001 · smoothness (+ our root path term when the model
 config's ``lambda_root_path`` or the stage's own ``lambda_root_path`` is set, from the stage's
-``root_path_from_step`` on), Adam at 1e-4, no gradient clipping. Writes
+``root_path_from_step`` on, at ``root_path_lr``), Adam at 1e-4, no gradient clipping. Writes
 ``autoencoder.safetensors`` (and, the first time, ``model_config.json`` and
 ``normalizer.safetensors``) into the model folder.
 """
@@ -75,8 +75,10 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     final_root_path = train_config.root_path_weight(model_config.lambda_root_path, step=2**62)
     root_path = {"weight": train_config.root_path_weight(model_config.lambda_root_path, step=0)}
 
-    def set_root_path_weight(step: int) -> None:
+    def schedule(step: int) -> None:
         root_path["weight"] = train_config.root_path_weight(model_config.lambda_root_path, step)
+        for group in optimizer.param_groups:
+            group["lr"] = train_config.lr_at(step)
 
     def losses_of(network: nn.Module, batch: torch.Tensor, root_path_weight: float) -> AutoencoderLosses:
         features = batch.to(device, non_blocking=True)
@@ -97,7 +99,7 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     spec = EpochStage(stage="autoencoder", model=model, optimizer=optimizer, train_step=train_step,
                       eval_step=eval_step, save_weights=save, train_set=train_set, val_set=val_set,
                       collate=collate_windows, weights=run / AUTOENCODER_FILE, data_info=data_info,
-                      before_step=set_root_path_weight)
+                      before_step=schedule)
     return run_epoch_stage(spec, train_config, runtime, run, resume=resume, tensorboard=tensorboard, command=command,
                            started=started)
 

@@ -102,15 +102,20 @@ class AutoencoderTrainConfig(StageTrainConfig):
 
     config_label = "autoencoder training config"
     # Added after version 1 was released; these values reproduce the runs written before.
-    added_field_defaults = MappingProxyType({"lambda_root_path": None, "root_path_from_step": 0})
+    added_field_defaults = MappingProxyType({"lambda_root_path": None, "root_path_from_step": 0,
+                                             "root_path_lr": None})
 
     window: int = 24
     # The root path term's weight in this stage (None: the model config's ``lambda_root_path``),
     # and the step from which it counts (0: from the start). Trained with the term from the
     # start, the autoencoder turns right but loses body accuracy (15 mm against 8 mm); added for
-    # the last 1,000 of 16,000 steps it turns right at 8.5 mm (docs/training.md, "Fifth try").
+    # the last 1,000 of 16,000 steps (at a learning rate of 1e-4) it turns right at 8.5 mm
+    # (docs/training.md, "Fifth try"). ``root_path_lr`` is the learning rate from that step on
+    # (None: ``lr``); at the small preset's 3e-4 the late term cost reconstruction (0.094 against
+    # 0.086 normalised L1), which the lower rate keeps.
     lambda_root_path: float | None = None
     root_path_from_step: int = 0
+    root_path_lr: float | None = None
 
     def validate(self) -> None:
         super().validate()
@@ -118,6 +123,8 @@ class AutoencoderTrainConfig(StageTrainConfig):
             raise InputError(f"window must be a positive multiple of 4 frames, got {self.window}")
         if self.lambda_root_path is not None and not self.lambda_root_path >= 0:
             raise InputError(f"lambda_root_path must be >= 0, got {self.lambda_root_path}")
+        if self.root_path_lr is not None and not self.root_path_lr > 0:
+            raise InputError(f"root_path_lr must be > 0, got {self.root_path_lr}")
         if self.root_path_from_step < 0:
             raise InputError(f"root_path_from_step must be >= 0, got {self.root_path_from_step}")
         if self.max_steps is not None and self.root_path_from_step >= self.max_steps:
@@ -128,6 +135,12 @@ class AutoencoderTrainConfig(StageTrainConfig):
         """The root path term's weight at optimiser step ``step`` (0-based) of this stage."""
         weight = model_weight if self.lambda_root_path is None else self.lambda_root_path
         return weight if step >= self.root_path_from_step else 0.0
+
+    def lr_at(self, step: int) -> float:
+        """The learning rate at optimiser step ``step`` (0-based): ``root_path_lr`` once the term counts."""
+        if self.root_path_lr is not None and step >= self.root_path_from_step:
+            return self.root_path_lr
+        return self.lr
 
 
 @dataclasses.dataclass(frozen=True)
