@@ -29,8 +29,9 @@ def test_forward_pair_shapes_and_losses() -> None:
     assert out.first.motion.shape == (3, 24, 263) and out.second.motion.shape == (3, 20, 263)
     assert out.second.mu_prior.shape == (3, 5, 8) and out.first.num_snippets.tolist() == [6, 4, 2]
     floats = out.losses.as_floats()
-    assert set(floats) == {"loss", "loss_code", "loss_motion", "loss_kl", "loss_transition", "loss_root_path"}
-    assert floats.pop("loss_root_path") == 0.0  # off in the paper's recipe
+    assert set(floats) == {"loss", "loss_code", "loss_motion", "loss_kl", "loss_transition", "loss_root_path",
+                           "loss_amplitude"}
+    assert floats.pop("loss_root_path") == floats.pop("loss_amplitude") == 0.0  # off in the paper's recipe
     assert all(v > 0 for v in floats.values())
     expected = out.losses.code + out.losses.motion + 0.01 * out.losses.kl + 0.1 * out.losses.transition
     assert torch.isclose(out.loss, expected)
