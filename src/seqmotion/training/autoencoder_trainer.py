@@ -72,21 +72,22 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
 
     # Validation always weighs the root path term as the end of the run does, so the logged
     # validation losses compare across the step where a late term starts counting.
-    final_root_path = train_config.root_path_weight(model_config.lambda_root_path, step=2**62)
-    root_path = {"weight": train_config.root_path_weight(model_config.lambda_root_path, step=0)}
+    final_root_path = train_config.root_path_weight(model_config.lambda_root_path, train_config.root_path_from_step)
+    root_path_weight = train_config.root_path_weight(model_config.lambda_root_path, step=0)
 
     def schedule(step: int) -> None:
-        root_path["weight"] = train_config.root_path_weight(model_config.lambda_root_path, step)
+        nonlocal root_path_weight
+        root_path_weight = train_config.root_path_weight(model_config.lambda_root_path, step)
         for group in optimizer.param_groups:
             group["lr"] = train_config.lr_at(step)
 
-    def losses_of(network: nn.Module, batch: torch.Tensor, root_path_weight: float) -> AutoencoderLosses:
+    def losses_of(network: nn.Module, batch: torch.Tensor, weight: float) -> AutoencoderLosses:
         features = batch.to(device, non_blocking=True)
         return autoencoder_loss(features, network(features), model_config.ae_lambda_sparsity,
-                                model_config.ae_lambda_smooth, root_path_weight)
+                                model_config.ae_lambda_smooth, weight)
 
     def train_step(network: nn.Module, batch: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
-        losses = losses_of(network, batch, root_path["weight"])
+        losses = losses_of(network, batch, root_path_weight)
         return losses.total, {"loss": float(losses.total.detach()), **losses.as_floats()}
 
     def eval_step(network: nn.Module, batch: torch.Tensor) -> dict[str, float]:
