@@ -207,6 +207,13 @@ def test_amplitude_loss_punishes_a_glide_but_not_a_stride_out_of_phase() -> None
     one_frame = torch.cat([mask, torch.zeros(1, 48, dtype=torch.bool)])
     one_frame[1, 0] = True
     assert torch.isclose(motion_amplitude_loss(*two, one_frame), torch.tensor(gliding), rtol=1e-5)
+    # Jitter adds no spread once averaged over 5 frames, so it cannot stand in for the stride.
+    jitter = torch.zeros(1, 40, 3)
+    jitter[0, :, 0] = torch.tensor([1.0, -1.0] * 20)  # as large as the stride, frame to frame
+    assert float(motion_amplitude_loss(jitter, target, valid)) > 0.6 * gliding
+    assert float(motion_amplitude_loss(jitter, target, valid, smoothing_frames=1)) < 0.2 * gliding
+    with pytest.raises(ValueError, match="smoothing_frames"):
+        motion_amplitude_loss(glide, target, valid, smoothing_frames=4)
     loss = motion_amplitude_loss(glide.requires_grad_(), target, valid)
     loss.backward()
     assert torch.isfinite(glide.grad).all()  # a still channel keeps a finite gradient

@@ -76,11 +76,19 @@ def root_path_loss(prediction: torch.Tensor, target: torch.Tensor, valid: torch.
     return _masked_mean(per_position, valid)
 
 
-def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+# The amplitude loss compares spreads of the motion averaged over this many frames (0.25 s), so
+# frame-to-frame jitter adds nothing to a spread: on the raw frames (1 frame) the generator met
+# the term by jittering (median joint acceleration 5.2 against 2.9 m/s², docs/training.md).
+AMPLITUDE_SMOOTHING_FRAMES = 5
+
+
+def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor,
+                          smoothing_frames: int = AMPLITUDE_SMOOTHING_FRAMES) -> torch.Tensor:
     """L1 between each channel's spread over a segment in the prediction and in the target: not in the paper.
 
     ``prediction`` / ``target`` (B, T, D) are one segment each, ``valid`` (B, T) their real
-    frames; the spread is the standard deviation over the valid frames, per sample and channel,
+    frames; each is first averaged over a centred window of ``smoothing_frames`` valid frames;
+    the spread is then the standard deviation over the valid frames, per sample and channel,
     and the loss its mean absolute difference over samples (with >= 2 frames) and channels. Why:
     a free-running rollout drifts out of the target's gait phase, and against a frame-by-frame
     target the best answer to an unknown phase is the mean pose, a figure that glides (the shipped
@@ -88,10 +96,23 @@ def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid:
     docs/training.md). A stride's spread does not depend on its phase, so this term asks for the
     stepping without asking for the phase.
     """
+    if smoothing_frames < 1 or smoothing_frames % 2 == 0:
+        raise ValueError(f"smoothing_frames must be odd and >= 1, got {smoothing_frames}")
     weights = valid.to(prediction.dtype).unsqueeze(-1)
     frames = weights.sum(dim=1)  # (B, 1)
 
+    def smoothed(motion: torch.Tensor) -> torch.Tensor:
+        if smoothing_frames == 1:
+            return motion
+        # A masked moving average: padded frames neither contribute nor count.
+        pool = nn.functional.avg_pool1d
+        pad = smoothing_frames // 2
+        total = pool((motion * weights).transpose(1, 2), smoothing_frames, 1, pad, count_include_pad=True)
+        count = pool(weights.transpose(1, 2), smoothing_frames, 1, pad, count_include_pad=True)
+        return (total / count.clamp_min(1e-6)).transpose(1, 2)
+
     def spread(motion: torch.Tensor) -> torch.Tensor:
+        motion = smoothed(motion)
         mean = (motion * weights).sum(dim=1) / frames.clamp_min(1.0)
         variance = ((motion - mean.unsqueeze(1)).pow(2) * weights).sum(dim=1) / frames.clamp_min(1.0)
         return (variance + 1e-6).sqrt()  # the epsilon keeps the gradient finite on a still channel
