@@ -209,7 +209,7 @@ def test_amplitude_loss_punishes_a_glide_but_not_a_stride_out_of_phase() -> None
     assert torch.isclose(motion_amplitude_loss(*two, one_frame), torch.tensor(gliding), rtol=1e-5)
     # Jitter adds no spread once averaged over 5 frames, so it cannot stand in for the stride.
     jitter = torch.zeros(1, 40, 3)
-    jitter[0, :, 0] = torch.tensor([1.0, -1.0] * 20)  # as large as the stride, frame to frame
+    jitter[0, :, 0] = torch.tensor([1.0, -1.0] * 20) * 0.5**0.5  # the stride's spread, frame to frame
     assert float(motion_amplitude_loss(jitter, target, valid)) > 0.6 * gliding
     assert float(motion_amplitude_loss(jitter, target, valid, smoothing_frames=1)) < 0.2 * gliding
     with pytest.raises(ValueError, match="smoothing_frames"):
