@@ -101,7 +101,7 @@ def _autoencoder_read_fields(run_dir: Path) -> frozenset[str]:
     An autoencoder stage that set its own root path weight (``train_autoencoder.json``) never
     read the model's ``lambda_root_path``, so the generator may still choose that one.
     """
-    record_path = run_dir / "train_autoencoder.json"
+    record_path = stage_record_path(run_dir, "autoencoder")
     if record_path.is_file():
         try:
             own_weight = load_json(record_path).get("train_config", {}).get("lambda_root_path")
@@ -191,6 +191,11 @@ class StageResult:
     model: nn.Module | None = dataclasses.field(default=None, repr=False, compare=False)
 
 
+def stage_record_path(run_dir: Path, stage: str) -> Path:
+    """``train_<stage>.json``: where a stage records how it was trained."""
+    return run_dir / f"train_{stage}.json"
+
+
 def write_stage_record(run_dir: Path, config: StageTrainConfig, data: Mapping[str, Any], runtime: Runtime,
                        result: StageResult | None, command: Sequence[str] | None) -> None:
     """``train_<stage>.json``: the training config, data, device, command and (when done) the result."""
@@ -210,4 +215,4 @@ def write_stage_record(run_dir: Path, config: StageTrainConfig, data: Mapping[st
             "steps": result.steps, "epochs": result.epochs, "wall_time_s": round(result.wall_time_s, 2),
             "stop_reason": result.stop_reason, "final_metrics": result.metrics, **result.extra,
         })
-    save_json(run_dir / f"train_{config.stage}.json", record)
+    save_json(stage_record_path(run_dir, config.stage), record)
