@@ -22,12 +22,12 @@ import logging
 
 import numpy as np
 
+from autoencoder_turns import ankle_lift  # the same lift measure, from the script beside this one
 from seqmotion.data.labels import Side
 from seqmotion.evaluation.context import acting_side
 from seqmotion.evaluation.label_following import measure_segment
 from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 
-ANKLES = (7, 8)
 TURNS = (("a person turns left ninety degrees", 90.0), ("a person turns right ninety degrees", -90.0))
 WALK = ("a person walks forward", 4.0)
 KICKS = (("a person kicks with the left leg", Side.LEFT), ("a person kicks with the right leg", Side.RIGHT))
@@ -45,7 +45,7 @@ def measure_model(model: str, seeds: int) -> dict[str, list]:
         rows[text] = [measure_segment(_one(pipe, text, 3.0, s)).peak_turn_deg for s in range(seeds)]
     walks = [_one(pipe, WALK[0], WALK[1], s) for s in range(seeds)]
     rows["walk_m"] = [measure_segment(j).forward_m for j in walks]
-    rows["ankle_lift_cm"] = [100 * float(np.ptp(j[:, ANKLES, 1], axis=0).mean()) for j in walks]
+    rows["ankle_lift_cm"] = [100 * ankle_lift(j) for j in walks]
     for text, _ in KICKS:
         rows[text] = [acting_side(_one(pipe, text, 3.0, s), "kick").name[0] for s in range(seeds)]
     return rows
