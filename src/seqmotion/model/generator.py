@@ -458,12 +458,8 @@ class SequentialMotionGenerator(nn.Module):
                 transition: torch.Tensor) -> GeneratorLosses:
         # One masked mean over both segments, as the official code averages over the pair.
         code_valid = torch.cat([length_mask(p.num_snippets, p.codes.shape[1]) for p in predictions], dim=1)
-        frame_valid = torch.cat(
-            [length_mask(p.num_snippets * self.config.unit_length, p.motion.shape[1]) for p in predictions], dim=1
-        )
-        target_motion = torch.cat(
-            [b.motion[:, : p.motion.shape[1]].to(p.motion) for p, b in zip(predictions, batches, strict=True)], dim=1
-        )
+        frame_masks = [length_mask(p.num_snippets * self.config.unit_length, p.motion.shape[1]) for p in predictions]
+        targets = [b.motion[:, : p.motion.shape[1]].to(p.motion) for p, b in zip(predictions, batches, strict=True)]
 
         def cat(name: str) -> torch.Tensor:
             return torch.cat([getattr(p, name) for p in predictions], dim=1)
@@ -471,12 +467,10 @@ class SequentialMotionGenerator(nn.Module):
         weights = loss_weights(self.config)
         amplitude = None
         if weights["amplitude"] > 0:  # per segment: a pair's two actions have spreads of their own
-            amplitude = torch.stack([
-                motion_amplitude_loss(p.motion, b.motion[:, : p.motion.shape[1]].to(p.motion),
-                                      length_mask(p.num_snippets * self.config.unit_length, p.motion.shape[1]))
-                for p, b in zip(predictions, batches, strict=True)]).mean()
-        return generator_losses(cat("codes"), cat("target_codes"), code_valid, cat("motion"), target_motion,
-                                frame_valid, (cat("mu_posterior"), cat("logvar_posterior")),
+            amplitude = torch.stack([motion_amplitude_loss(p.motion, target, mask)
+                                     for p, target, mask in zip(predictions, targets, frame_masks, strict=True)]).mean()
+        return generator_losses(cat("codes"), cat("target_codes"), code_valid, cat("motion"), torch.cat(targets, dim=1),
+                                torch.cat(frame_masks, dim=1), (cat("mu_posterior"), cat("logvar_posterior")),
                                 (cat("mu_prior"), cat("logvar_prior")), transition, weights, amplitude)
 
     def _draw_teacher_forcing(self, override: bool | None) -> bool:
