@@ -14,6 +14,7 @@ from seqmotion.errors import InputError
 from seqmotion.model import SegmentBatch, SequentialMotionGenerator
 from seqmotion.model.generator import _join_segments
 from seqmotion.model.losses import transition_loss
+from seqmotion.representation import layout
 
 
 def _forward(model: SequentialMotionGenerator, a: SegmentBatch, b: SegmentBatch, seed: int = 0, **kwargs):
@@ -38,6 +39,21 @@ def test_forward_pair_shapes_and_losses() -> None:
     # Eq. 5 ties A's last real frame to B's first frame.
     last_a = out.first.motion[torch.arange(3), a.lengths - 1]
     assert torch.isclose(out.losses.transition, transition_loss(last_a, out.second.motion[:, 0]))
+
+
+def test_the_amplitude_term_can_leave_out_the_root_velocity() -> None:
+    a, b = random_pair()
+    # The targets' root velocity channels made to swing: only a term that reads them notices.
+    swing = torch.zeros(263)
+    swing[list(layout.ROOT_VELOCITY_CHANNELS)] = 1.0
+    wobble = torch.sin(torch.arange(24.0))[None, :, None] * swing
+    a_swinging = SegmentBatch(a.texts, a.motion + wobble, a.lengths)
+    for root_velocity, changes in ((True, True), (False, False)):
+        model = tiny_model(lambda_amplitude=1.0, amplitude_root_velocity=root_velocity).eval()
+        plain = _forward(model, a, b, teacher_forcing=False).losses.amplitude
+        swinging = _forward(model, a_swinging, b, teacher_forcing=False).losses.amplitude
+        assert plain > 0
+        assert bool(swinging > plain + 1e-4) is changes
 
 
 def test_padding_in_the_batch_does_not_change_the_losses() -> None:

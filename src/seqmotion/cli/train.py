@@ -122,6 +122,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: weight of the amplitude loss (each channel's spread over a segment "
                                 "against the target's), which asks a free-running rollout to keep stepping "
                                 "(default 0, the paper; docs/training.md)")
+    extension.add_argument("--amplitude-without-root-velocity", action="store_true",
+                           help="generator: leave the root's velocity channels out of the amplitude loss, whose "
+                                "spread says how much a velocity varies, not how far a segment goes "
+                                "(docs/training.md)")
     extension.add_argument("--teacher-forcing", type=_non_negative_float, default=None, metavar="P",
                            help="generator: share of training segments fed the target's previous code instead of "
                                 "their own (default 0.4, T2M's; docs/training.md)")
@@ -169,6 +173,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--posterior-travel-scale", args.posterior_travel_scale is not None),
                                    ("--lambda-root-path", args.lambda_root_path is not None),
                                    ("--lambda-amplitude", args.lambda_amplitude is not None),
+                                   ("--amplitude-without-root-velocity", args.amplitude_without_root_velocity),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words),
                                    ("--feedback-gradient", args.feedback_gradient),
@@ -212,6 +217,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["lambda_root_path"] = args.lambda_root_path
     if args.lambda_amplitude is not None:
         changes["lambda_amplitude"] = args.lambda_amplitude
+    if args.amplitude_without_root_velocity:
+        changes["amplitude_root_velocity"] = False
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.feedback_gradient:
@@ -284,7 +291,8 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
         command += ["--extra-data", str(folder)]
     for flag, on in (("--no-l2g", args.no_l2g), ("--no-transition", args.no_transition),
                      ("--no-curriculum", args.no_curriculum), ("--fusion-previous-words", args.fusion_previous_words),
-                     ("--feedback-gradient", args.feedback_gradient)):
+                     ("--feedback-gradient", args.feedback_gradient),
+                     ("--amplitude-without-root-velocity", args.amplitude_without_root_velocity)):
         if on:
             command.append(flag)
     return command

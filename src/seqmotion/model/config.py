@@ -76,7 +76,7 @@ class ModelConfig(VersionedConfig):
         "time_to_arrival": "remaining", "flip_backward_words": False, "first_query": "global",
         "attention_padding_mask": True, "curriculum_min_stage_items": 1, "validation_latent": "prior",
         "posterior_travel_scale": 1.0, "lambda_root_path": 0.0, "lambda_amplitude": 0.0,
-        "feedback_gradient": False,
+        "feedback_gradient": False, "amplitude_root_velocity": True,
     })
 
     version: int = CONFIG_VERSION
@@ -139,6 +139,10 @@ class ModelConfig(VersionedConfig):
     # each channel's spread over a segment against the target's) in the generator's loss, which
     # asks a free-running rollout for the target's stepping without asking for its gait phase.
     lambda_amplitude: float = 0.0
+    # Whether that spread includes the root's velocity channels (layout.ROOT_VELOCITY_CHANNELS).
+    # The spread of a velocity says how much it varies, not how far a segment goes; False asks
+    # for stepping from the body's channels only (docs/training.md, seventh try).
+    amplitude_root_velocity: bool = True
 
     # Training schedule that the trainer reads (teacher forcing, segmented training).
     teacher_forcing_ratio: float = 0.4

@@ -467,11 +467,18 @@ class SequentialMotionGenerator(nn.Module):
         weights = loss_weights(self.config)
         amplitude = None
         if weights["amplitude"] > 0:  # per segment: a pair's two actions have spreads of their own
-            amplitude = torch.stack([motion_amplitude_loss(p.motion, target, mask)
+            channels = self._amplitude_channels()
+            amplitude = torch.stack([motion_amplitude_loss(p.motion[..., channels], target[..., channels], mask)
                                      for p, target, mask in zip(predictions, targets, frame_masks, strict=True)]).mean()
         return generator_losses(cat("codes"), cat("target_codes"), code_valid, cat("motion"), torch.cat(targets, dim=1),
                                 torch.cat(frame_masks, dim=1), (cat("mu_posterior"), cat("logvar_posterior")),
                                 (cat("mu_prior"), cat("logvar_prior")), transition, weights, amplitude)
+
+    def _amplitude_channels(self) -> slice | list[int]:
+        """The feature channels whose spread the amplitude term compares."""
+        if self.config.amplitude_root_velocity:
+            return slice(None)
+        return [c for c in range(self.config.feature_dim) if c not in layout.ROOT_VELOCITY_CHANNELS]
 
     def _draw_teacher_forcing(self, override: bool | None) -> bool:
         if override is not None:

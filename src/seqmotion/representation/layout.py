@@ -22,6 +22,8 @@ RIC = slice(4, 67)
 ROT6D = slice(67, 193)
 LOCAL_VEL = slice(193, 259)
 CONTACTS = slice(259, 263)
+# The root's own velocity: its yaw and (x, z) velocity and joint 0's entry of LOCAL_VEL.
+ROOT_VELOCITY_CHANNELS: tuple[int, ...] = (0, 1, 2, 193, 194, 195)
 # The motion autoencoder sees every dimension but the contacts.
 NON_CONTACT = slice(0, 259)
 
