@@ -43,17 +43,21 @@ def test_forward_pair_shapes_and_losses() -> None:
 
 def test_the_amplitude_term_can_leave_out_the_root_velocity() -> None:
     a, b = random_pair()
-    # The targets' root velocity channels made to swing: only a term that reads them notices.
+    # The first target's root velocity channels made to swing: only a term that reads them notices.
     swing = torch.zeros(263)
-    swing[list(layout.ROOT_VELOCITY_CHANNELS)] = 1.0
-    wobble = torch.sin(torch.arange(24.0))[None, :, None] * swing
-    a_swinging = SegmentBatch(a.texts, a.motion + wobble, a.lengths)
-    for root_velocity, changes in ((True, True), (False, False)):
+    swing[list(layout.ROOT_VELOCITY_CHANNELS)] = 10.0
+    a_swinging = SegmentBatch(a.texts, a.motion + torch.sin(torch.arange(24.0))[None, :, None] * swing, a.lengths)
+    assert layout.ROOT_VELOCITY_CHANNELS == (0, 1, 2, 193, 194, 195)
+    for root_velocity in (True, False):
         model = tiny_model(lambda_amplitude=1.0, amplitude_root_velocity=root_velocity).eval()
-        plain = _forward(model, a, b, teacher_forcing=False).losses.amplitude
-        swinging = _forward(model, a_swinging, b, teacher_forcing=False).losses.amplitude
-        assert plain > 0
-        assert bool(swinging > plain + 1e-4) is changes
+        out = _forward(model, a, b, teacher_forcing=False)
+        # The same predictions scored against both targets (the posterior reads the target too).
+        swinging = model._losses([out.first, out.second], [a_swinging, b], out.losses.transition).amplitude
+        assert out.losses.amplitude > 0
+        if root_velocity:
+            assert swinging > out.losses.amplitude + 0.02
+        else:
+            assert torch.isclose(swinging, out.losses.amplitude, rtol=1e-6)
 
 
 def test_padding_in_the_batch_does_not_change_the_losses() -> None:

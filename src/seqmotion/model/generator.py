@@ -202,6 +202,11 @@ class SequentialMotionGenerator(nn.Module):
                 config.code_dim, config.num_trans_tokens, config.trans_layers, config.trans_heads,
                 config.trans_ff_dim, config.trans_dropout, max_codes=config.max_snippets,
             )
+        # The feature channels whose spread the amplitude term compares (config.amplitude_root_velocity).
+        self._amplitude_channels: slice | list[int] = slice(None)
+        if not config.amplitude_root_velocity:
+            self._amplitude_channels = [c for c in range(config.feature_dim)
+                                        if c not in layout.ROOT_VELOCITY_CHANNELS]
         self.text_features: FrozenTextFeatureCache | None = None
         if text_features is not None:
             self.attach_text_features(text_features)
@@ -467,18 +472,12 @@ class SequentialMotionGenerator(nn.Module):
         weights = loss_weights(self.config)
         amplitude = None
         if weights["amplitude"] > 0:  # per segment: a pair's two actions have spreads of their own
-            channels = self._amplitude_channels()
+            channels = self._amplitude_channels
             amplitude = torch.stack([motion_amplitude_loss(p.motion[..., channels], target[..., channels], mask)
                                      for p, target, mask in zip(predictions, targets, frame_masks, strict=True)]).mean()
         return generator_losses(cat("codes"), cat("target_codes"), code_valid, cat("motion"), torch.cat(targets, dim=1),
                                 torch.cat(frame_masks, dim=1), (cat("mu_posterior"), cat("logvar_posterior")),
                                 (cat("mu_prior"), cat("logvar_prior")), transition, weights, amplitude)
-
-    def _amplitude_channels(self) -> slice | list[int]:
-        """The feature channels whose spread the amplitude term compares."""
-        if self.config.amplitude_root_velocity:
-            return slice(None)
-        return [c for c in range(self.config.feature_dim) if c not in layout.ROOT_VELOCITY_CHANNELS]
 
     def _draw_teacher_forcing(self, override: bool | None) -> bool:
         if override is not None:

@@ -22,8 +22,9 @@ RIC = slice(4, 67)
 ROT6D = slice(67, 193)
 LOCAL_VEL = slice(193, 259)
 CONTACTS = slice(259, 263)
-# The root's own velocity: its yaw and (x, z) velocity and joint 0's entry of LOCAL_VEL.
-ROOT_VELOCITY_CHANNELS: tuple[int, ...] = (0, 1, 2, 193, 194, 195)
+# The root's own velocity: its yaw and (x, z) velocity, and joint 0's (x, y, z) in LOCAL_VEL.
+ROOT_VELOCITY_CHANNELS: tuple[int, ...] = (*range(ROOT_YAW_VEL.start, ROOT_LIN_VEL.stop),
+                                           *range(LOCAL_VEL.start, LOCAL_VEL.start + 3))
 # The motion autoencoder sees every dimension but the contacts.
 NON_CONTACT = slice(0, 259)
 
