@@ -60,6 +60,23 @@ def test_the_amplitude_term_can_leave_out_the_root_velocity() -> None:
             assert torch.isclose(swinging, out.losses.amplitude, rtol=1e-6)
 
 
+def test_the_amplitude_root_weight_makes_the_root_count_more() -> None:
+    a, b = random_pair()
+    # The first target's root channels (yaw rate, travel, height) made to swing.
+    swing = torch.zeros(263)
+    swing[layout.ROOT] = 10.0
+    a_swinging = SegmentBatch(a.texts, a.motion + torch.sin(torch.arange(24.0))[None, :, None] * swing, a.lengths)
+    increase = {}
+    for weight in (1.0, 16.0):
+        model = tiny_model(lambda_amplitude=1.0, amplitude_root_weight=weight).eval()
+        out = _forward(model, a, b, teacher_forcing=False)
+        swinging = model._losses([out.first, out.second], [a_swinging, b], out.losses.transition).amplitude
+        increase[weight] = float((swinging - out.losses.amplitude).detach())
+    assert increase[1.0] > 0
+    # 4 of 263 channels at weight 1; at 16 they are 64 of 323 weight units: ~12.6x the share.
+    assert increase[16.0] > 8 * increase[1.0]
+
+
 def test_padding_in_the_batch_does_not_change_the_losses() -> None:
     model = tiny_model().eval()
     a, b = random_pair()

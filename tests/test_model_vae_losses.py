@@ -219,6 +219,22 @@ def test_amplitude_loss_punishes_a_glide_but_not_a_stride_out_of_phase() -> None
     assert torch.isfinite(glide.grad).all()  # a still channel keeps a finite gradient
 
 
+def test_amplitude_loss_channel_weights_make_a_weighted_mean() -> None:
+    frames = torch.arange(40, dtype=torch.float32)
+    target = torch.zeros(1, 40, 3)
+    target[0, :, 0] = torch.sin(frames * 2 * torch.pi / 20)  # only channel 0 moves
+    still = torch.zeros(1, 40, 3)
+    valid = torch.ones(1, 40, dtype=torch.bool)
+    plain = float(motion_amplitude_loss(still, target, valid))
+    # Channel 0 counting 4 times as much as each other: 4 of 6 weight units, against 1 of 3.
+    weighted = float(motion_amplitude_loss(still, target, valid, channel_weights=torch.tensor([4.0, 1.0, 1.0])))
+    assert weighted == pytest.approx(plain * 3 * 4 / 6, rel=1e-5)
+    assert float(motion_amplitude_loss(still, target, valid, channel_weights=torch.ones(3))) == pytest.approx(plain)
+    for bad in (torch.ones(2), torch.tensor([1.0, -1.0, 1.0]), torch.zeros(3)):
+        with pytest.raises(ValueError, match="channel_weights"):
+            motion_amplitude_loss(still, target, valid, channel_weights=bad)
+
+
 def test_generator_losses_need_the_amplitude_term_when_it_is_weighted() -> None:
     codes = torch.zeros(1, 3, 4)
     code_valid = torch.ones(1, 3, dtype=torch.bool)

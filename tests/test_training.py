@@ -1085,7 +1085,7 @@ def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_comman
                                                                                  capsys) -> None:
     run = tmp_path / "m"
     options = ["--lambda-root-path", "0.25", "--feedback-gradient", "--teacher-forcing", "0.8",
-               "--lambda-amplitude", "0.5", "--amplitude-without-root-velocity"]
+               "--lambda-amplitude", "0.5", "--amplitude-without-root-velocity", "--amplitude-root-weight", "16"]
     assert run_cli(["train", "autoencoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
                     "--max-steps", "2", *options], capsys)[0] == 0
     saved = ModelConfig.load(run / "model_config.json")
@@ -1094,7 +1094,8 @@ def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_comman
     assert "--lambda-root-path 0.25" in command and "--feedback-gradient" in command
     assert "--teacher-forcing 0.8" in command and "--lambda-amplitude 0.5" in command
     assert saved.lambda_amplitude == 0.5 and saved.amplitude_root_velocity is False
-    assert "--amplitude-without-root-velocity" in command
+    assert saved.amplitude_root_weight == 16.0
+    assert "--amplitude-without-root-velocity" in command and "--amplitude-root-weight 16.0" in command
     # Every stage of a folder shares one config: a generator run without the options is refused.
     code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
                             "--max-steps", "1"], capsys)

@@ -126,6 +126,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: leave the root's velocity channels out of the amplitude loss, whose "
                                 "spread says how much a velocity varies, not how far a segment goes "
                                 "(docs/training.md)")
+    extension.add_argument("--amplitude-root-weight", type=_non_negative_float, default=None, metavar="W",
+                           help="generator: how much each root channel (yaw rate, travel velocity, height) counts in "
+                                "the amplitude loss against one other channel (default 1; docs/training.md)")
     extension.add_argument("--teacher-forcing", type=_non_negative_float, default=None, metavar="P",
                            help="generator: share of training segments fed the target's previous code instead of "
                                 "their own (default 0.4, T2M's; docs/training.md)")
@@ -174,6 +177,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--lambda-root-path", args.lambda_root_path is not None),
                                    ("--lambda-amplitude", args.lambda_amplitude is not None),
                                    ("--amplitude-without-root-velocity", args.amplitude_without_root_velocity),
+                                   ("--amplitude-root-weight", args.amplitude_root_weight is not None),
                                    ("--no-curriculum", args.no_curriculum),
                                    ("--fusion-previous-words", args.fusion_previous_words),
                                    ("--feedback-gradient", args.feedback_gradient),
@@ -219,6 +223,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["lambda_amplitude"] = args.lambda_amplitude
     if args.amplitude_without_root_velocity:
         changes["amplitude_root_velocity"] = False
+    if args.amplitude_root_weight is not None:
+        changes["amplitude_root_weight"] = args.amplitude_root_weight
     if args.no_curriculum:
         changes["curriculum"] = False
     if args.feedback_gradient:
@@ -275,6 +281,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--posterior-travel-scale", args.posterior_travel_scale),
                         ("--lambda-root-path", args.lambda_root_path),
                         ("--lambda-amplitude", args.lambda_amplitude),
+                        ("--amplitude-root-weight", args.amplitude_root_weight),
                         ("--teacher-forcing", args.teacher_forcing),
                         ("--repeat-other-side", args.repeat_other_side),
                         ("--lambda-velocity", args.lambda_velocity),

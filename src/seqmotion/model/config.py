@@ -76,7 +76,7 @@ class ModelConfig(VersionedConfig):
         "time_to_arrival": "remaining", "flip_backward_words": False, "first_query": "global",
         "attention_padding_mask": True, "curriculum_min_stage_items": 1, "validation_latent": "prior",
         "posterior_travel_scale": 1.0, "lambda_root_path": 0.0, "lambda_amplitude": 0.0,
-        "feedback_gradient": False, "amplitude_root_velocity": True,
+        "feedback_gradient": False, "amplitude_root_velocity": True, "amplitude_root_weight": 1.0,
     })
 
     version: int = CONFIG_VERSION
@@ -143,6 +143,11 @@ class ModelConfig(VersionedConfig):
     # The spread of a velocity says how much it varies, not how far a segment goes; False asks
     # for stepping from the body's channels only (docs/training.md, seventh try).
     amplitude_root_velocity: bool = True
+    # How much each root channel (layout.ROOT: yaw rate, travel velocity, height) counts in that
+    # spread against one other channel (1 = equally). They are 4 of 263 channels, so at 1 the term
+    # is met as well by swinging the arms as by getting up or walking off (docs/training.md,
+    # eighth try); 16 gives the root a fifth of the term.
+    amplitude_root_weight: float = 1.0
 
     # Training schedule that the trainer reads (teacher forcing, segmented training).
     teacher_forcing_ratio: float = 0.4
@@ -220,6 +225,8 @@ class ModelConfig(VersionedConfig):
                      "posterior_mirror_ratio"):
             if getattr(self, name) > 1:
                 raise InputError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.amplitude_root_weight > 100.0:
+            raise InputError(f"amplitude_root_weight must be in [0, 100], got {self.amplitude_root_weight}")
         if not 1.0 <= self.posterior_travel_scale <= 10.0:
             raise InputError(f"posterior_travel_scale must be in [1, 10] (1 = off), got {self.posterior_travel_scale}")
         if self.code_dim % self.trans_heads:

@@ -202,11 +202,16 @@ class SequentialMotionGenerator(nn.Module):
                 config.code_dim, config.num_trans_tokens, config.trans_layers, config.trans_heads,
                 config.trans_ff_dim, config.trans_dropout, max_codes=config.max_snippets,
             )
-        # The feature channels whose spread the amplitude term compares (config.amplitude_root_velocity).
-        self._amplitude_channels: slice | list[int] = slice(None)
-        if not config.amplitude_root_velocity:
-            self._amplitude_channels = [c for c in range(config.feature_dim)
-                                        if c not in layout.ROOT_VELOCITY_CHANNELS]
+        # The feature channels whose spread the amplitude term compares (config.amplitude_root_velocity)
+        # and their weights (config.amplitude_root_weight; None: all equal).
+        channels = [c for c in range(config.feature_dim)
+                    if config.amplitude_root_velocity or c not in layout.ROOT_VELOCITY_CHANNELS]
+        self._amplitude_channels: slice | list[int] = slice(None) if len(channels) == config.feature_dim else channels
+        amplitude_weights = None
+        if config.amplitude_root_weight != 1.0:
+            root = range(layout.ROOT.start, layout.ROOT.stop)
+            amplitude_weights = torch.tensor([config.amplitude_root_weight if c in root else 1.0 for c in channels])
+        self.register_buffer("_amplitude_weights", amplitude_weights, persistent=False)
         self.text_features: FrozenTextFeatureCache | None = None
         if text_features is not None:
             self.attach_text_features(text_features)
@@ -473,7 +478,9 @@ class SequentialMotionGenerator(nn.Module):
         amplitude = None
         if weights["amplitude"] > 0:  # per segment: a pair's two actions have spreads of their own
             channels = self._amplitude_channels
-            amplitude = torch.stack([motion_amplitude_loss(p.motion[..., channels], target[..., channels], mask)
+            channel_weights = None if self._amplitude_weights is None else self._amplitude_weights.to(targets[0])
+            amplitude = torch.stack([motion_amplitude_loss(p.motion[..., channels], target[..., channels], mask,
+                                                           channel_weights=channel_weights)
                                      for p, target, mask in zip(predictions, targets, frame_masks, strict=True)]).mean()
         return generator_losses(cat("codes"), cat("target_codes"), code_valid, cat("motion"), torch.cat(targets, dim=1),
                                 torch.cat(frame_masks, dim=1), (cat("mu_posterior"), cat("logvar_posterior")),

@@ -83,7 +83,8 @@ AMPLITUDE_SMOOTHING_FRAMES = 5
 
 
 def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor,
-                          smoothing_frames: int = AMPLITUDE_SMOOTHING_FRAMES) -> torch.Tensor:
+                          smoothing_frames: int = AMPLITUDE_SMOOTHING_FRAMES,
+                          channel_weights: torch.Tensor | None = None) -> torch.Tensor:
     """L1 between each channel's spread over a segment in the prediction and in the target: not in the paper.
 
     ``prediction`` / ``target`` (B, T, D) are one segment each, ``valid`` (B, T) their real
@@ -94,7 +95,8 @@ def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid:
     target the best answer to an unknown phase is the mean pose, a figure that glides (the shipped
     generator, fed its own codes, lifted the ankles 5 cm a stride against the corpus's 10 cm,
     docs/training.md). A stride's spread does not depend on its phase, so this term asks for the
-    stepping without asking for the phase.
+    stepping without asking for the phase. ``channel_weights`` (D,), when given, turns the mean
+    over channels into a weighted mean.
     """
     if smoothing_frames < 1 or smoothing_frames % 2 == 0:
         raise ValueError(f"smoothing_frames must be odd and >= 1, got {smoothing_frames}")
@@ -117,7 +119,13 @@ def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid:
         variance = ((motion - mean.unsqueeze(1)).pow(2) * weights).sum(dim=1) / frames.clamp_min(1.0)
         return (variance + 1e-6).sqrt()  # the epsilon keeps the gradient finite on a still channel
 
-    per_sample = (spread(prediction) - spread(target)).abs().mean(dim=-1)
+    difference = (spread(prediction) - spread(target)).abs()
+    if channel_weights is None:
+        per_sample = difference.mean(dim=-1)
+    else:
+        if channel_weights.shape != difference.shape[-1:] or (channel_weights < 0).any() or channel_weights.sum() <= 0:
+            raise ValueError(f"channel_weights must be {difference.shape[-1]} non-negative weights, not all 0")
+        per_sample = (difference * channel_weights).sum(dim=-1) / channel_weights.sum()
     return _masked_mean(per_sample, frames.squeeze(-1) >= 2)
 
 
