@@ -72,30 +72,12 @@ def test_statistics_referential_fraction_durations_and_balance(many):
 
     families = collections.Counter(label.family for label in labels)
     assert set(families) == {f.name for f in FAMILIES}
-    # Roughly balanced: no family more than 4x rarer than the most common one, except the walk,
-    # which "walk back" and "stand up and walk" add to on purpose.
-    others = [count for family, count in families.items() if family != "walk"]
-    assert max(others) / min(others) < 4.0
-    assert families["walk"] / min(others) < 6.0
+    # Roughly balanced: no family more than 4x rarer than the most common one.
+    assert max(families.values()) / min(families.values()) < 4.0
 
     states = collections.Counter(label.state_before for label in labels)
     assert set(states) == set(BodyState)
     assert states[BodyState.SITTING] / len(labels) > 0.03
-
-
-def test_getting_up_and_travelling_at_once_is_common_and_comes_in_short_versions(many):
-    # "he stands up and walks forward" after sitting: version 3 had 5 such walks in 5,400
-    # sequences, too few for the model to learn (docs/training.md, eighth try).
-    labels = [label for s in many for label in s]
-    seated_to_standing = [label for label in labels
-                          if label.state_before is BodyState.SITTING and label.state_after is BodyState.STANDING]
-    walks = [label for label in seated_to_standing if label.family == "walk"]
-    assert all(label.prelude == "stand_up" for label in walks)
-    assert len(walks) / len(seated_to_standing) > 0.2
-    assert sum(label.family == "stand_up" for label in seated_to_standing) > len(walks)  # still the usual exit
-    # As short as users ask for it: 4 s for both, the demo's last text.
-    assert any(label.duration <= 84 for label in walks)
-    assert all(label.distance_m is not None and label.distance_m >= 0.5 for label in walks)
 
 
 def test_context_decides_where_an_action_is_performed():

@@ -24,7 +24,6 @@ import numpy as np
 
 from seqmotion.data.labels import (
     FAMILIES,
-    FAMILY_BY_NAME,
     BodyState,
     Category,
     Direction,
@@ -65,20 +64,10 @@ class ScriptConfig:
     # giving many in-state performances, which is where the context matters. Lying allows
     # little but lying still, so getting up is asked for more often.
     leave_or_stay: tuple[tuple[BodyState, float, float], ...] = (
-        (BodyState.SITTING, 0.2, 0.5),
-        (BodyState.KNEELING, 0.2, 0.5),
-        (BodyState.CROUCHING, 0.2, 0.5),
-        (BodyState.LYING, 0.45, 0.2),
-    )
-    # Outside standing, the chance (drawn after leave_or_stay's two) of asking to travel at once,
-    # "stands up and walks forward": a travelling family, which gets the transition to standing as
-    # its prelude, drawn with these weights. Version 3 left such requests to the remainder ("any
-    # family"): 5 walks after sitting in 5,400 sequences, and the model trained on it stood up
-    # in the demo's last text but hardly walked.
-    get_up_and_go_probability: float = 0.2
-    get_up_and_go_families: tuple[tuple[str, float], ...] = (
-        ("walk", 0.55), ("jog", 0.1), ("run", 0.05), ("tiptoe", 0.05), ("walk_sideways", 0.05),
-        ("walk_circle", 0.05), ("walk_s_shape", 0.05), ("turn", 0.1),
+        (BodyState.SITTING, 0.25, 0.6),
+        (BodyState.KNEELING, 0.25, 0.6),
+        (BodyState.CROUCHING, 0.25, 0.6),
+        (BodyState.LYING, 0.55, 0.2),
     )
     # Weight of the transitions out of standing relative to other families (1.0), so that
     # enough segments happen seated, kneeling, crouching or lying.
@@ -97,7 +86,6 @@ _ACTION_FRAMES: dict[Category, tuple[int, int, int]] = {
 }
 _TURN_FRAMES = (40, 48, 80)  # a turn on the spot takes one to four seconds
 _PRELUDE_FRAMES = (36, 60)  # standing up / sitting down before the requested action
-_ACTION_AFTER_PRELUDE_MIN_FRAMES = 36
 
 # Repetitions (low, high, frames one repetition needs at normal speed).
 _REPETITIONS: dict[str, tuple[int, int, int]] = {
@@ -250,10 +238,6 @@ def _pick_family(rng: np.random.Generator, state: BodyState, config: ScriptConfi
         elif draw < exit_probability + stay_probability:
             allowed = [f for f in FAMILIES if state in f.states and f.category is not Category.TRANSITION]
             return allowed[int(rng.integers(len(allowed)))]
-        elif draw < exit_probability + stay_probability + config.get_up_and_go_probability:
-            names, weights = zip(*config.get_up_and_go_families, strict=True)
-            chosen = np.asarray(weights, dtype=np.float64)
-            return FAMILY_BY_NAME[names[int(rng.choice(len(names), p=chosen / chosen.sum()))]]
     weights = np.array([config.leave_standing_weight if _leaves_standing(f) else 1.0 for f in FAMILIES])
     return FAMILIES[int(rng.choice(len(FAMILIES), p=weights / weights.sum()))]
 
@@ -271,10 +255,6 @@ def _sample_parameters(
 ) -> SegmentLabel:
     params = family.params
     low, mode, high = _TURN_FRAMES if family.name == "turn" else _ACTION_FRAMES[family.category]
-    if prelude:
-        # Users give "stands up and walks forward" about as long as a walk alone (the demo: 4 s),
-        # so the action after a prelude is often short: its frames peak at the low end.
-        low = mode = min(low, _ACTION_AFTER_PRELUDE_MIN_FRAMES)
     action_frames = _triangular_frames(rng, low, mode, high)
     prelude_frames = int(rng.integers(_PRELUDE_FRAMES[0], _PRELUDE_FRAMES[1] + 1)) if prelude else 0
     duration = min(MAX_FRAMES, action_frames + prelude_frames)
