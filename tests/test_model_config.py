@@ -81,6 +81,9 @@ def test_invalid_values_are_rejected() -> None:
         dataclasses.replace(tiny, use_l2g=False, fusion_previous_words=True)
     with pytest.raises(InputError, match="fusion_previous_words needs the L2G fusion"):
         dataclasses.replace(ModelConfig.preset("tiny", mode="t2m"), fusion_previous_words=True)
+    for weight, match in ((-1.0, ">= 0"), (101.0, r"\[0, 100\]")):
+        with pytest.raises(InputError, match=match):
+            dataclasses.replace(tiny, amplitude_root_weight=weight)
     # Floats given as ints (e.g. from hand-written JSON) are accepted and stored as floats.
     assert dataclasses.replace(tiny, lambda_kl=1).lambda_kl == 1.0
 

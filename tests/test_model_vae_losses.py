@@ -230,9 +230,8 @@ def test_amplitude_loss_channel_weights_make_a_weighted_mean() -> None:
     weighted = float(motion_amplitude_loss(still, target, valid, channel_weights=torch.tensor([4.0, 1.0, 1.0])))
     assert weighted == pytest.approx(plain * 3 * 4 / 6, rel=1e-5)
     assert float(motion_amplitude_loss(still, target, valid, channel_weights=torch.ones(3))) == pytest.approx(plain)
-    for bad in (torch.ones(2), torch.tensor([1.0, -1.0, 1.0]), torch.zeros(3)):
-        with pytest.raises(ValueError, match="channel_weights"):
-            motion_amplitude_loss(still, target, valid, channel_weights=bad)
+    with pytest.raises(ValueError, match="channel_weights"):
+        motion_amplitude_loss(still, target, valid, channel_weights=torch.ones(2))
 
 
 def test_generator_losses_need_the_amplitude_term_when_it_is_weighted() -> None:

@@ -478,9 +478,8 @@ class SequentialMotionGenerator(nn.Module):
         amplitude = None
         if weights["amplitude"] > 0:  # per segment: a pair's two actions have spreads of their own
             channels = self._amplitude_channels
-            channel_weights = None if self._amplitude_weights is None else self._amplitude_weights.to(targets[0])
             amplitude = torch.stack([motion_amplitude_loss(p.motion[..., channels], target[..., channels], mask,
-                                                           channel_weights=channel_weights)
+                                                           channel_weights=self._amplitude_weights)
                                      for p, target, mask in zip(predictions, targets, frame_masks, strict=True)]).mean()
         return generator_losses(cat("codes"), cat("target_codes"), code_valid, cat("motion"), torch.cat(targets, dim=1),
                                 torch.cat(frame_masks, dim=1), (cat("mu_posterior"), cat("logvar_posterior")),

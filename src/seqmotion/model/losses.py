@@ -96,7 +96,9 @@ def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid:
     generator, fed its own codes, lifted the ankles 5 cm a stride against the corpus's 10 cm,
     docs/training.md). A stride's spread does not depend on its phase, so this term asks for the
     stepping without asking for the phase. ``channel_weights`` (D,), when given, turns the mean
-    over channels into a weighted mean.
+    over channels into a weighted mean; they must be non-negative and not all 0 (the caller's
+    contract: ModelConfig validates the weight it builds them from, and checking values here
+    would synchronise a GPU at every step).
     """
     if smoothing_frames < 1 or smoothing_frames % 2 == 0:
         raise ValueError(f"smoothing_frames must be odd and >= 1, got {smoothing_frames}")
@@ -123,8 +125,9 @@ def motion_amplitude_loss(prediction: torch.Tensor, target: torch.Tensor, valid:
     if channel_weights is None:
         per_sample = difference.mean(dim=-1)
     else:
-        if channel_weights.shape != difference.shape[-1:] or (channel_weights < 0).any() or channel_weights.sum() <= 0:
-            raise ValueError(f"channel_weights must be {difference.shape[-1]} non-negative weights, not all 0")
+        if channel_weights.shape != difference.shape[-1:]:
+            raise ValueError(f"channel_weights must have {difference.shape[-1]} entries, "
+                             f"got {tuple(channel_weights.shape)}")
         per_sample = (difference * channel_weights).sum(dim=-1) / channel_weights.sum()
     return _masked_mean(per_sample, frames.squeeze(-1) >= 2)
 
