@@ -126,5 +126,15 @@ def test_report_over_seeds_and_held_out_templates(corpus):
     assert report.generated["overall"].half_width == pytest.approx(0.0)
     assert report.held_out_checks["overall"] > 0
     assert "| overall |" in report.table()
+    # Per family: the replayed real motion scores what the real rows do, family by family.
+    assert set(report.family_generated) == set(report.family_real) == set(report.family_segments)
+    assert sum(report.family_segments.values()) == report.checks["overall"]
+    for family, value in report.family_generated.items():
+        assert value.mean == pytest.approx(report.family_real[family])
+    table = report.family_table().splitlines()
+    assert len(table) == 2 + len(report.family_generated)
+    means = [float(line.split("|")[4].split("±")[0]) for line in table[2:]]
+    assert means == sorted(means), "the worst-followed family comes first"
     as_dict = report.as_dict()
     assert set(as_dict["generated"]) == set(report.generated)
+    assert set(as_dict["families"]) == set(report.family_generated)

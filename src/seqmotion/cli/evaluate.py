@@ -205,7 +205,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             generate = pipeline_generator(pipe, options.replace(linear_slerp=False))
             report = evaluate_label_following(labelled, args.data, generate,
                                               [options.seed + 1000 * s for s in range(args.label_seeds)])
-            label_tables[row] = report.table()
+            label_tables[row] = f"{report.table()}\n\nEvery check right, per action family:\n\n{report.family_table()}"
             label_json[row] = report.as_dict()
     table = format_table(rows)
     for row, label_table in label_tables.items():

@@ -357,6 +357,10 @@ class LabelFollowing:
 
     right: dict[str, int] = dataclasses.field(default_factory=dict)
     total: dict[str, int] = dataclasses.field(default_factory=dict)
+    # Per action family: segments with every check right, out of how many. The overall figure
+    # is an average over ~50 families of very different difficulty; this says which ones fail.
+    family_right: dict[str, int] = dataclasses.field(default_factory=dict)
+    family_total: dict[str, int] = dataclasses.field(default_factory=dict)
 
     def add(self, label: SegmentLabel, checks: Mapping[str, bool]) -> None:
         def count(key: str, ok: bool) -> None:
@@ -364,6 +368,8 @@ class LabelFollowing:
             self.total[key] = self.total.get(key, 0) + 1
 
         count("overall", all(checks.values()))
+        self.family_right[label.family] = self.family_right.get(label.family, 0) + int(all(checks.values()))
+        self.family_total[label.family] = self.family_total.get(label.family, 0) + 1
         for attribute, ok in checks.items():
             count(attribute, ok)
         for view, (attribute, applies) in VIEWS.items():
@@ -376,12 +382,19 @@ class LabelFollowing:
         for key, count in other.total.items():
             self.total[key] = self.total.get(key, 0) + count
             self.right[key] = self.right.get(key, 0) + other.right.get(key, 0)
+        for family, count in other.family_total.items():
+            self.family_total[family] = self.family_total.get(family, 0) + count
+            self.family_right[family] = self.family_right.get(family, 0) + other.family_right.get(family, 0)
 
     def accuracies(self) -> dict[str, float]:
         """Share of right checks per key (NaN where nothing was checked), ``overall`` first."""
         keys = ["overall", *ATTRIBUTES, *VIEWS, "locomotion_action"]
         return {key: (self.right.get(key, 0) / self.total[key] if self.total.get(key) else float("nan"))
                 for key in keys}
+
+    def family_accuracies(self) -> dict[str, float]:
+        """Per action family, the share of its segments with every check right (families seen only)."""
+        return {family: self.family_right.get(family, 0) / total for family, total in sorted(self.family_total.items())}
 
     def as_dict(self) -> dict[str, dict[str, float]]:
         accuracy = self.accuracies()
@@ -447,13 +460,20 @@ class LabelFollowingReport:
     checks: dict[str, int]  # checks per key, per seed
     held_out_checks: dict[str, int]
     seeds: int
+    # Per action family (all templates): segments per seed, real and generated overall.
+    family_segments: dict[str, int] = dataclasses.field(default_factory=dict)
+    family_real: dict[str, float] = dataclasses.field(default_factory=dict)
+    family_generated: dict[str, Estimate] = dataclasses.field(default_factory=dict)
 
     def as_dict(self) -> dict[str, object]:
         def estimates(values: Mapping[str, Estimate]) -> dict[str, dict[str, float]]:
             return {k: {"mean": v.mean, "ci95": v.half_width} for k, v in values.items()}
         return {"seeds": self.seeds, "checks": self.checks, "held_out_checks": self.held_out_checks,
                 "real": self.real, "real_held_out": self.real_held_out,
-                "generated": estimates(self.generated), "generated_held_out": estimates(self.generated_held_out)}
+                "generated": estimates(self.generated), "generated_held_out": estimates(self.generated_held_out),
+                "families": {family: {"segments": self.family_segments[family], "real": self.family_real[family],
+                                      "generated": {"mean": value.mean, "ci95": value.half_width}}
+                             for family, value in self.family_generated.items()}}
 
     def table(self) -> str:
         """Markdown: one row per key; columns real, generated (all templates) and held-out templates."""
@@ -464,6 +484,14 @@ class LabelFollowingReport:
             lines.append(f"| {key} | {self.checks.get(key, 0)} | {self.real[key]:.3f} | {value.format()} | "
                          f"{self.real_held_out.get(key, float('nan')):.3f} | "
                          f"{held.format() if held is not None else 'n/a'} |")
+        return "\n".join(lines)
+
+    def family_table(self) -> str:
+        """Markdown: every check of a segment right, per action family, the worst-followed first."""
+        lines = ["| family | segments | real | generated |", "|---|---|---|---|"]
+        for family, value in sorted(self.family_generated.items(), key=lambda item: (item[1].mean, item[0])):
+            lines.append(f"| {family} | {self.family_segments[family]} | {self.family_real[family]:.3f} | "
+                         f"{value.format()} |")
         return "\n".join(lines)
 
 
@@ -518,7 +546,14 @@ def evaluate_label_following(samples: Sequence[SequentialSample], data_root: str
         keys = per_seed[0][which].accuracies()
         return {key: confidence_interval([run[which].accuracies()[key] for run in per_seed]) for key in keys}
 
+    # A generated segment too short to check is skipped, so a family counts where every seed has it.
+    per_seed_families = [run[0].family_accuracies() for run in per_seed]
+    families = {family: value for family, value in real.family_accuracies().items()
+                if all(family in seen for seen in per_seed_families)}
+    family_generated = {family: confidence_interval([seen[family] for seen in per_seed_families])
+                        for family in families}
     return LabelFollowingReport(real=real.accuracies(), real_held_out=real_unseen.accuracies(),
                                 generated=estimates(0), generated_held_out=estimates(1),
                                 checks=dict(per_seed[0][0].total), held_out_checks=dict(per_seed[0][1].total),
-                                seeds=len(seeds))
+                                seeds=len(seeds), family_segments=dict(real.family_total),
+                                family_real=families, family_generated=family_generated)
