@@ -53,6 +53,25 @@ def test_checker_is_right_on_real_motions(real_sequences):
         assert accuracy[key] >= 0.98, (key, accuracy[key], total.total[key])
 
 
+def test_checker_is_right_on_every_family_of_real_motions(real_sequences):
+    """Per family too: an overall 0.98 can hide a family whose threshold misses the corpus's own
+    performances (touch_knees and low waves did, at 0.60 and 0.88 on the version 3 test split)."""
+    total = LabelFollowing()
+    for seq in real_sequences:
+        joints = features_to_joints(np.concatenate(seq.segment_features))
+        everything, _ = check_motion(joints, list(seq.boundaries), seq.labels)
+        total.merge(everything)
+    counted = {family: n for family, n in total.family_total.items() if n >= 5}
+    assert len(counted) >= 30
+    low = {family: round(total.family_accuracies()[family], 3) for family in counted
+           if total.family_accuracies()[family] < 0.9}
+    # A corpus bug, not the checker's: a "keep going" segment after "walks with the left arm
+    # raised" is performed as one walk with it (synth.animation.sequence._runs), and the raise,
+    # held 1.2-2 s, is over before the second segment starts. Fixing it changes corpus version 3,
+    # which the shipped model and evaluator are trained on; left for the next corpus version.
+    assert set(low) <= {"walk_and_raise_arm"}, low
+
+
 def test_a_still_figure_fails_every_action_that_moves(real_sequences):
     """Holding the first pose of a segment for its whole length must fail its action check."""
     failed = checked = 0

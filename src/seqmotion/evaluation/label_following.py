@@ -218,6 +218,8 @@ def _both(label: SegmentLabel, pair: tuple[float, float]) -> float:
 
 Signature = Callable[[SegmentMeasures, SegmentLabel], bool]
 
+WAVE_WRIST_ABOVE_SHOULDER_M = -0.05
+
 # What each family shows in the joints (thresholds in metres and degrees). Each was set between
 # what a still figure shows and what every real corpus performance of the family shows (the
 # tests check both).
@@ -231,7 +233,9 @@ SIGNATURES: Mapping[str, Signature] = {
     "jump_forward": lambda m, lab: m.airborne_m >= 0.1 and m.path_m >= 0.3,
     "jump_in_place": lambda m, lab: m.airborne_m >= 0.1,
     "jumping_jacks": lambda m, lab: m.airborne_m >= 0.06 and m.wrists_above_head_m >= 0.1,
-    "wave": lambda m, lab: _both(lab, m.wrist_above_shoulder_m) >= 0.1,
+    # Corpus version 3 draws a wave's elevation per performance: the lowest real waves hold the
+    # wrist 2 cm above the shoulder, a hanging arm 41-53 cm below it.
+    "wave": lambda m, lab: _both(lab, m.wrist_above_shoulder_m) >= WAVE_WRIST_ABOVE_SHOULDER_M,
     "raise_arms": lambda m, lab: _both(lab, m.wrist_reach_m) >= 0.4,
     "clap": lambda m, lab: m.wrists_apart_min_m <= 0.12,
     "punch": lambda m, lab: _both(lab, m.wrist_reach_m) >= 0.45,
@@ -241,7 +245,9 @@ SIGNATURES: Mapping[str, Signature] = {
     "salute": lambda m, lab: _acting(lab, m.wrist_to_head_m, min) <= 0.18,
     "touch_face": lambda m, lab: _acting(lab, m.wrist_to_head_m, min) <= 0.2,
     "touch_head": lambda m, lab: _acting(lab, m.wrist_to_head_m, min) <= 0.22,
-    "touch_knees": lambda m, lab: m.wrist_to_knee_m <= 0.08,
+    # Real touches end 2-11 cm from the knee joint (the joint is inside the leg); a still
+    # figure's wrists are 14-43 cm from it.
+    "touch_knees": lambda m, lab: m.wrist_to_knee_m <= 0.12,
     "cross_arms": lambda m, lab: m.wrists_crossed_m >= 0.1,
     "stretch": lambda m, lab: min(m.wrist_above_shoulder_m) >= 0.1,
     "shrug": lambda m, lab: m.shoulder_rise_m >= 0.02,
@@ -264,7 +270,8 @@ SIGNATURES: Mapping[str, Signature] = {
     "stand_up": lambda m, lab: m.pelvis_rise_m >= 0.2,
     "get_up_from_floor": lambda m, lab: m.pelvis_rise_m >= 0.3,
     # Composites: the travel and the upper-body action on top of it.
-    "walk_and_wave": lambda m, lab: m.path_m >= MIN_TRAVEL_M and _both(lab, m.wrist_above_shoulder_m) >= 0.1,
+    "walk_and_wave": lambda m, lab: (m.path_m >= MIN_TRAVEL_M
+                                     and _both(lab, m.wrist_above_shoulder_m) >= WAVE_WRIST_ABOVE_SHOULDER_M),
     "walk_and_raise_arm": lambda m, lab: m.path_m >= MIN_TRAVEL_M and _both(lab, m.wrist_reach_m) >= 0.4,
     "walk_and_clap": lambda m, lab: m.path_m >= MIN_TRAVEL_M and m.wrists_apart_min_m <= 0.12,
     "jog_and_punch": lambda m, lab: m.path_m >= MIN_TRAVEL_M and _both(lab, m.wrist_reach_m) >= 0.45,
