@@ -1085,7 +1085,8 @@ def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_comman
                                                                                  capsys) -> None:
     run = tmp_path / "m"
     options = ["--lambda-root-path", "0.25", "--feedback-gradient", "--teacher-forcing", "0.8",
-               "--lambda-amplitude", "0.5", "--amplitude-without-root-velocity", "--amplitude-root-weight", "16"]
+               "--lambda-amplitude", "0.5", "--amplitude-without-root-velocity", "--amplitude-root-weight", "16",
+               "--curriculum-patience", "16"]
     assert run_cli(["train", "autoencoder", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
                     "--max-steps", "2", *options], capsys)[0] == 0
     saved = ModelConfig.load(run / "model_config.json")
@@ -1096,6 +1097,21 @@ def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_comman
     assert saved.lambda_amplitude == 0.5 and saved.amplitude_root_velocity is False
     assert saved.amplitude_root_weight == 16.0
     assert "--amplitude-without-root-velocity" in command and "--amplitude-root-weight 16.0" in command
+    assert saved.curriculum_patience == 16 and "--curriculum-patience 16" in command
+    # The patience is the curriculum's early stop: at least a stage's cap, every stage runs it all.
+    curriculum = curriculum_config(saved, GeneratorTrainConfig(final_stage_sub_epochs=16))
+    assert curriculum.patience == 16
+    last = len(curriculum.stages) - 1
+    cap = curriculum.sub_epoch_cap(last)
+    assert cap > 3  # the default patience would have ended the stage after 3 sub-epochs without a minimum
+    state = CurriculumState(stage_index=last)
+    for k in range(cap - 1):  # never a new minimum after the first
+        state = state.after_validation(curriculum, 0.4 + 0.001 * min(k, 1))
+    assert not state.finished and state.sub_epochs == cap - 1
+    assert state.after_validation(curriculum, 0.401).finished
+    code, _, err = run_cli(["train", "autoencoder", "--data", str(small_data), "--preset", "tiny",
+                            "--out", str(tmp_path / "n"), "--no-curriculum", "--curriculum-patience", "4"], capsys)
+    assert_one_line_error(code, err, "--curriculum-patience needs the curriculum")
     # Every stage of a folder shares one config: a generator run without the options is refused.
     code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny", "--out", str(run),
                             "--max-steps", "1"], capsys)
@@ -1103,6 +1119,9 @@ def test_root_path_and_feedback_options_reach_the_config_and_the_recorded_comman
     code, _, err = run_cli(["train", "evaluator", "--data", str(small_data), "--preset", "tiny",
                             "--out", str(tmp_path / "e"), "--feedback-gradient"], capsys)
     assert_one_line_error(code, err, "only apply to the model stages")
+    code, _, err = run_cli(["train", "evaluator", "--data", str(small_data), "--preset", "tiny",
+                            "--out", str(tmp_path / "e"), "--curriculum-patience", "4"], capsys)
+    assert_one_line_error(code, err, "--curriculum-patience only apply to the model stages")
 
 
 def test_the_generator_stage_may_set_its_recipe_on_a_folder_holding_only_the_autoencoder(small_data: Path,

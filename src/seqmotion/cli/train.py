@@ -139,6 +139,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: at most N sub-epochs per curriculum stage (small preset 4)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
+    extension.add_argument("--curriculum-patience", type=positive_int, default=None, metavar="N",
+                           help="generator: a curriculum stage ends after N sub-epochs in a row without a new "
+                                "validation minimum (default 3, ST2M's); N at least the stage's cap turns the "
+                                "early stop off, so every stage runs its full budget (docs/training.md)")
     extension.add_argument("--lambda-velocity", type=_non_negative_float, default=None, metavar="X",
                            help="decoder: weight of the frame-to-frame velocity term (default 1.0)")
     extension.add_argument("--ae-root-path", type=_non_negative_float, default=None, metavar="X",
@@ -179,6 +183,7 @@ def _check_evaluator_options(args: argparse.Namespace) -> None:
                                    ("--amplitude-without-root-velocity", args.amplitude_without_root_velocity),
                                    ("--amplitude-root-weight", args.amplitude_root_weight is not None),
                                    ("--no-curriculum", args.no_curriculum),
+                                   ("--curriculum-patience", args.curriculum_patience is not None),
                                    ("--fusion-previous-words", args.fusion_previous_words),
                                    ("--feedback-gradient", args.feedback_gradient),
                                    ("--teacher-forcing", args.teacher_forcing is not None),
@@ -227,6 +232,10 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
         changes["amplitude_root_weight"] = args.amplitude_root_weight
     if args.no_curriculum:
         changes["curriculum"] = False
+    if args.curriculum_patience is not None:
+        if args.no_curriculum:
+            raise InputError("--curriculum-patience needs the curriculum (leave out --no-curriculum)")
+        changes["curriculum_patience"] = args.curriculum_patience
     if args.feedback_gradient:
         changes["feedback_gradient"] = True
     if args.teacher_forcing is not None:
@@ -291,6 +300,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--ae-root-path-from-step", args.ae_root_path_from_step),
                         ("--ae-root-path-lr", args.ae_root_path_lr),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs),
+                        ("--curriculum-patience", args.curriculum_patience),
                         ("--max-sub-epochs", args.max_sub_epochs)):
         if value is not None:
             command += [flag, str(value)]
