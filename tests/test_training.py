@@ -484,6 +484,50 @@ def test_resume_after_a_kill_equals_an_uninterrupted_run(small_data: Path, train
     assert read_csv_rows(whole / "logs" / "generator_val.csv") == read_csv_rows(killed / "logs" / "generator_val.csv")
 
 
+def test_the_last_stage_weight_average_is_what_is_saved_and_resumes_exactly(small_data: Path,
+                                                                          trained_autoencoder: Path,
+                                                                          tmp_path: Path, capsys) -> None:
+    # Two stages (10 and 49 snippets); the last one runs 3 sub-epochs whatever its losses do.
+    model = dataclasses.replace(TINY, curriculum_patience=10, curriculum_rise_tolerance=100.0)
+    base = tiny_generator_config(epochs=None, curriculum_step=40, final_stage_sub_epochs=3, checkpoint_every=100)
+
+    def train(name: str, **changes) -> tuple[int, dict[str, torch.Tensor]]:
+        folder = fresh_folder(trained_autoencoder, tmp_path / name)
+        result = train_generator(small_data, folder, model, dataclasses.replace(base, **changes),
+                                 text_features=fake_cache(model))
+        return result.steps, load_weights(folder / "generator.safetensors")
+
+    steps_two, two = train("two", final_stage_sub_epochs=2)
+    steps_three, three = train("three")
+    assert steps_three > steps_two
+    _, averaged = train("averaged", final_stage_average_from=2)
+    floats = [key for key in three if three[key].is_floating_point()]
+    assert any(not torch.equal(two[key], three[key]) for key in floats)
+    for key in three:
+        expected = (two[key] + three[key]) / 2 if key in floats else three[key]
+        assert torch.allclose(averaged[key], expected, atol=1e-6), key
+    # Killed in the middle of the last sub-epoch, after the first weights entered the mean.
+    folder = fresh_folder(trained_autoencoder, tmp_path / "killed")
+    config = dataclasses.replace(base, final_stage_average_from=2)
+    first = train_generator(small_data, folder, model, dataclasses.replace(config, max_steps=steps_two + 1),
+                            text_features=fake_cache(model))
+    assert first.stop_reason == "max_steps"
+    train_generator(small_data, folder, model, config, text_features=fake_cache(model))
+    resumed = load_weights(folder / "generator.safetensors")
+    for key in averaged:
+        assert torch.equal(resumed[key], averaged[key]), key
+    with pytest.raises(InputError, match="beyond the last stage's 3 sub-epochs"):
+        train_generator(small_data, fresh_folder(trained_autoencoder, tmp_path / "late"), model,
+                        dataclasses.replace(base, final_stage_average_from=4), text_features=fake_cache(model))
+    with pytest.raises(InputError, match="final_stage_average_from must be >= 1"):
+        dataclasses.replace(base, final_stage_average_from=0)
+    # The command line's option reaches the stage (the tiny preset's last stage runs 2 sub-epochs).
+    code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny", "--out",
+                            str(fresh_folder(trained_autoencoder, tmp_path / "cli")),
+                            "--final-stage-average-from", "3"], capsys)
+    assert_one_line_error(code, err, "--final-stage-average-from 3 is beyond the last stage's 2 sub-epochs")
+
+
 def test_autoencoder_resume_mid_epoch_equals_uninterrupted(small_data: Path, tmp_path: Path) -> None:
     config = dataclasses.replace(train_preset("autoencoder", "tiny"), max_steps=12, checkpoint_every=100)
     whole = train_autoencoder(small_data, tmp_path / "whole", TINY, config)

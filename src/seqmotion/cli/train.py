@@ -139,6 +139,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: at most N sub-epochs per curriculum stage (small preset 4)")
     extension.add_argument("--final-stage-sub-epochs", type=positive_int, default=None, metavar="N",
                            help="generator: let the last (full-length) curriculum stage run up to N sub-epochs")
+    extension.add_argument("--final-stage-average-from", type=positive_int, default=None, metavar="N",
+                           help="generator: save the mean of the weights at the end of the last stage's "
+                                "sub-epochs N, N+1, ... instead of the last weights (stochastic weight "
+                                "averaging; docs/training.md)")
     extension.add_argument("--curriculum-patience", type=positive_int, default=None, metavar="N",
                            help="generator: a curriculum stage ends after N sub-epochs in a row without a new "
                                 "validation minimum (default 3, ST2M's); N at least the stage's cap turns the "
@@ -258,6 +262,7 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
     for flag, stage, field, value in (
             ("--repeat-other-side", "generator", "other_side_repeats", args.repeat_other_side),
             ("--final-stage-sub-epochs", "generator", "final_stage_sub_epochs", args.final_stage_sub_epochs),
+            ("--final-stage-average-from", "generator", "final_stage_average_from", args.final_stage_average_from),
             ("--max-sub-epochs", "generator", "max_sub_epochs", args.max_sub_epochs),
             ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity),
             ("--generated-weight", "decoder", "generated_weight", args.generated_weight),
@@ -301,6 +306,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--ae-root-path-lr", args.ae_root_path_lr),
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs),
                         ("--curriculum-patience", args.curriculum_patience),
+                        ("--final-stage-average-from", args.final_stage_average_from),
                         ("--max-sub-epochs", args.max_sub_epochs)):
         if value is not None:
             command += [flag, str(value)]

@@ -155,11 +155,15 @@ class GeneratorTrainConfig(StageTrainConfig):
     rule still applies. ``sub_epoch_steps``: cap on batches per sub-epoch, None = a full pass over
     the stage's subset. ``other_side_repeats``: how many times each training pair whose second
     text means "the other side" of the first is listed (built-in corpus labels; 1 = as is).
+    ``final_stage_average_from``: from the last stage's sub-epoch N on, keep the mean of the
+    weights at the end of each of its sub-epochs, and save that mean as the trained generator
+    (None: the last weights, as ST2M does).
     """
 
     config_label = "generator training config"
     # Added after version 1 was released; these values reproduce the runs written before.
-    added_field_defaults = MappingProxyType({"final_stage_sub_epochs": None, "other_side_repeats": 1})
+    added_field_defaults = MappingProxyType({"final_stage_sub_epochs": None, "other_side_repeats": 1,
+                                             "final_stage_average_from": None})
 
     lr: float = 2e-4
     decoder_lr_scale: float = 0.1
@@ -170,6 +174,7 @@ class GeneratorTrainConfig(StageTrainConfig):
     final_stage_sub_epochs: int | None = None
     sub_epoch_steps: int | None = None
     other_side_repeats: int = 1
+    final_stage_average_from: int | None = None
 
     def validate(self) -> None:
         super().validate()
@@ -179,7 +184,7 @@ class GeneratorTrainConfig(StageTrainConfig):
             raise InputError(f"curriculum_step must be >= 1, got {self.curriculum_step}")
         if self.other_side_repeats < 1:
             raise InputError(f"other_side_repeats must be >= 1, got {self.other_side_repeats}")
-        for name in ("max_sub_epochs", "final_stage_sub_epochs", "sub_epoch_steps"):
+        for name in ("max_sub_epochs", "final_stage_sub_epochs", "sub_epoch_steps", "final_stage_average_from"):
             value = getattr(self, name)
             if value is not None and value < 1:
                 raise InputError(f"{name} must be >= 1 or None, got {value}")

@@ -265,6 +265,11 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
                         run_dir=run, train_step=train_step, eval_step=eval_step, save_weights=save,
                         clip_groups=gradient_clip_groups(model), tensorboard=tensorboard)
     curriculum = curriculum_config(model_config, train_config)
+    average_from = train_config.final_stage_average_from
+    final_cap = curriculum.sub_epoch_cap(len(curriculum.stages) - 1)
+    if average_from is not None and average_from > final_cap:
+        raise InputError(f"--final-stage-average-from {average_from} is beyond the last stage's "
+                         f"{final_cap} sub-epochs (raise --final-stage-sub-epochs)")
     state = CurriculumState()
     if resume and loop.resume() and "curriculum" in loop.state.extra:
         state = CurriculumState.from_dict(loop.state.extra["curriculum"], curriculum)
@@ -274,6 +279,9 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
         state, stop_reason, metrics = _segmented_training(loop, train_config, curriculum, state, train_set, val_set,
                                                         collate)
         loop.checkpoint()
+        if average_from is not None and stop_reason == "curriculum":
+            _save_weight_average(model, loop.state.extra.get(WEIGHT_AVERAGE_KEY), average_from,
+                                 save if runtime.is_main else None)
     finally:
         loop.close()
     result = StageResult(stage="generator", steps=loop.state.step, epochs=loop.state.epoch,
@@ -356,9 +364,51 @@ def _segmented_training(loop: TrainingLoop, config: GeneratorTrainConfig, curric
         metrics = {**{f"train_{k}": v for k, v in epoch.metrics.items()}, **val}
         loop.log_validation(metrics, {"max_snippets": limit, "sub_epoch": state.sub_epochs + 1,
                                       "train_items": len(subset)})
+        average = loop.state.extra.get(WEIGHT_AVERAGE_KEY)
+        if (config.final_stage_average_from is not None and state.stage_index == len(curriculum.stages) - 1
+                and state.sub_epochs + 1 >= config.final_stage_average_from):
+            average = _updated_average(average, loop.model)
         state = state.after_validation(curriculum, val_loss)
-        loop.finish_epoch({"curriculum": state.to_dict()})
+        # The running mean travels in the resume state, so a killed run resumes it exactly.
+        loop.finish_epoch({"curriculum": state.to_dict(),
+                           **({WEIGHT_AVERAGE_KEY: average} if average is not None else {})})
     return state, "curriculum", metrics
+
+
+# Key of the running mean of the last stage's weights in the resume state (LoopState.extra).
+WEIGHT_AVERAGE_KEY = "weight_average"
+
+
+def _updated_average(average: Mapping[str, Any] | None, model: nn.Module) -> dict[str, Any]:
+    """The running mean of the floating-point weights with the model's current ones added.
+
+    Why a mean: at a constant learning rate the full-length stage's weights wander around a
+    minimum, and which attributes a single checkpoint follows changes from one sub-epoch to the
+    next (claps, salutes, walking distance; docs/training.md, ninth try); their mean follows
+    more of them at once (stochastic weight averaging, Izmailov et al. 2018).
+    """
+    current = {k: v.detach().to("cpu", copy=True) for k, v in model.state_dict().items() if v.is_floating_point()}
+    if average is None:
+        return {"count": 1, "weights": current}
+    count = int(average["count"]) + 1
+    previous = average["weights"]
+    return {"count": count, "weights": {k: previous[k] + (v - previous[k]) / count for k, v in current.items()}}
+
+
+def _save_weight_average(model: nn.Module, average: Mapping[str, Any] | None, average_from: int,
+                         save: Callable[[], None] | None) -> None:
+    """Load the running mean into ``model`` and save it as the stage's weights (``save``: None on
+    the ranks that do not write files)."""
+    if average is None:
+        log.warning("the last curriculum stage ended before its sub-epoch %d (--final-stage-average-from): "
+                    "the generator keeps its last weights", average_from)
+        return
+    state = model.state_dict()
+    model.load_state_dict({**state, **{k: v.to(state[k].device) for k, v in average["weights"].items()}})
+    if save is not None:
+        save()
+    log.info("saved the mean of the last stage's weights over %d sub-epochs (from sub-epoch %d)",
+             int(average["count"]), average_from)
 
 
 def _autoencoder_weights(path: Path) -> dict[str, torch.Tensor]:

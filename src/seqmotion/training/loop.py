@@ -82,7 +82,7 @@ _EPOCH_TOTALS_KEY = "epoch_totals"
 
 @dataclasses.dataclass
 class LoopState:
-    """Counters that a checkpoint saves; ``extra`` is the stage's own (plain numbers only)."""
+    """Counters that a checkpoint saves; ``extra`` is the stage's own (plain numbers, containers, tensors)."""
 
     step: int = 0
     epoch: int = 0  # epochs completed
