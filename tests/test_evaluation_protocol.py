@@ -193,6 +193,9 @@ def test_evaluate_command_writes_table_and_json(corpus: Path, evaluator_dir: Pat
     following = rows["label_following"]["Ours"]
     assert following["seeds"] == 2 and following["real"]["overall"] >= 0.98
     assert following == rows["label_following"]["Again"]
+    # ... and, per action family, a table whose rows are the JSON's families.
+    assert "Every check right, per action family:" in printed and "| family | segments |" in printed
+    assert following["families"] and all(f"| {family} |" in printed for family in following["families"])
 
 
 def test_evaluate_uses_the_shipped_evaluator_for_a_built_in_corpus(corpus: Path, evaluator_dir: Path,
