@@ -374,8 +374,9 @@ class LabelFollowing:
             self.right[key] = self.right.get(key, 0) + int(ok)
             self.total[key] = self.total.get(key, 0) + 1
 
-        count("overall", all(checks.values()))
-        self.family_right[label.family] = self.family_right.get(label.family, 0) + int(all(checks.values()))
+        every = all(checks.values())
+        count("overall", every)
+        self.family_right[label.family] = self.family_right.get(label.family, 0) + int(every)
         self.family_total[label.family] = self.family_total.get(label.family, 0) + 1
         for attribute, ok in checks.items():
             count(attribute, ok)

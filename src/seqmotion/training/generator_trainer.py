@@ -191,6 +191,10 @@ def gradient_clip_groups(model: SequentialMotionGenerator) -> list[list[nn.Param
     return [g for g in groups if g]
 
 
+# Key of the running mean of the last stage's weights in the resume state (LoopState.extra).
+WEIGHT_AVERAGE_KEY = "weight_average"
+
+
 def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[str], model_config: ModelConfig,
                     train_config: GeneratorTrainConfig, *, runtime: Runtime | None = None, resume: bool = True,
                     tensorboard: bool = False, command: Sequence[str] | None = None,
@@ -373,10 +377,6 @@ def _segmented_training(loop: TrainingLoop, config: GeneratorTrainConfig, curric
         loop.finish_epoch({"curriculum": state.to_dict(),
                            **({WEIGHT_AVERAGE_KEY: average} if average is not None else {})})
     return state, "curriculum", metrics
-
-
-# Key of the running mean of the last stage's weights in the resume state (LoopState.extra).
-WEIGHT_AVERAGE_KEY = "weight_average"
 
 
 def _updated_average(average: Mapping[str, Any] | None, model: nn.Module) -> dict[str, Any]:
