@@ -516,9 +516,12 @@ def test_the_last_stage_weight_average_is_what_is_saved_and_resumes_exactly(smal
     resumed = load_weights(folder / "generator.safetensors")
     for key in averaged:
         assert torch.equal(resumed[key], averaged[key]), key
+    late = fresh_folder(trained_autoencoder, tmp_path / "late")
+    before = sorted(path.name for path in late.rglob("*"))
     with pytest.raises(InputError, match="beyond the last stage's 3 sub-epochs"):
-        train_generator(small_data, fresh_folder(trained_autoencoder, tmp_path / "late"), model,
-                        dataclasses.replace(base, final_stage_average_from=4), text_features=fake_cache(model))
+        train_generator(small_data, late, model, dataclasses.replace(base, final_stage_average_from=4),
+                        text_features=fake_cache(model))
+    assert sorted(path.name for path in late.rglob("*")) == before, "a refused run leaves the folder as it was"
     with pytest.raises(InputError, match="final_stage_average_from must be >= 1"):
         dataclasses.replace(base, final_stage_average_from=0)
     # The command line's option reaches the stage (the tiny preset's last stage runs 2 sub-epochs).

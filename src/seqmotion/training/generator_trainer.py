@@ -209,6 +209,12 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     started = time.perf_counter()
     runtime = runtime or single_process_runtime(train_config.device)
     run = check_output_location(run_dir, "folder")  # before any data is read
+    curriculum = curriculum_config(model_config, train_config)
+    average_from = train_config.final_stage_average_from
+    final_cap = curriculum.sub_epoch_cap(len(curriculum.stages) - 1)
+    if average_from is not None and average_from > final_cap:  # before the folder is touched
+        raise InputError(f"--final-stage-average-from {average_from} is beyond the last stage's "
+                         f"{final_cap} sub-epochs (raise --final-stage-sub-epochs)")
     data_format = detect_data_format(data_root)
     if data_format == "humanml3d" and model_config.mode != "t2m":
         raise InputError(
@@ -268,12 +274,6 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     loop = TrainingLoop(stage="generator", model=model, optimizer=optimizer, config=train_config, runtime=runtime,
                         run_dir=run, train_step=train_step, eval_step=eval_step, save_weights=save,
                         clip_groups=gradient_clip_groups(model), tensorboard=tensorboard)
-    curriculum = curriculum_config(model_config, train_config)
-    average_from = train_config.final_stage_average_from
-    final_cap = curriculum.sub_epoch_cap(len(curriculum.stages) - 1)
-    if average_from is not None and average_from > final_cap:
-        raise InputError(f"--final-stage-average-from {average_from} is beyond the last stage's "
-                         f"{final_cap} sub-epochs (raise --final-stage-sub-epochs)")
     state = CurriculumState()
     if resume and loop.resume() and "curriculum" in loop.state.extra:
         state = CurriculumState.from_dict(loop.state.extra["curriculum"], curriculum)
