@@ -38,3 +38,23 @@ def test_proportions_alone_count_only_in_the_own_proportions_rows(golden_joints:
     assert own.corpus > 3.0 and not own.close
     assert rows["nearest_real_to_corpus_cm" + OWN_PROPORTIONS].corpus > 3.0
     assert "own proportions" in own.label
+
+
+def test_the_standing_pose_is_taken_only_from_still_frames(golden_joints: np.ndarray) -> None:
+    """Real arm-action clips start moving at once: frames after the first fast joint are no standing pose."""
+    from seqmotion.evaluation.realism import STANDING_LEAD_FRAMES, group_reference, still_lead
+
+    still = np.repeat(uniform_skeleton(golden_joints.astype(np.float64))[:1], 20, axis=0)
+    waving = still.copy()
+    wrist = sk.JOINT_INDEX["right_wrist"]
+    # Frames 0-2 still, then the wrist rises 5 cm a frame (1 m/s) from frame 3 on.
+    waving[3:, wrist, 1] += 0.05 * np.arange(1, 18)
+    assert len(still_lead(still)) == STANDING_LEAD_FRAMES
+    assert len(still_lead(waving)) == 3
+    moving_at_once = still.copy()
+    moving_at_once[:, wrist, 1] += 0.05 * np.arange(20)
+    assert len(still_lead(moving_at_once)) == 1  # the first frame is all a clip that moves at once has
+    groups = group_reference({"a": waving, "b": still}, {"a": "wave-right-hand", "b": "walk"})
+    assert [len(c) for c in groups["stand"]] == [3]
+    assert len(groups["wave"]) == 1 and len(groups["walk"]) == 1
+    np.testing.assert_array_equal(groups["stand"][0], still[:3])

@@ -11,7 +11,8 @@ separate a rig from a person:
 * secondary motion, during arm actions: p95 speed of the pelvis, spine and head;
 * shape spread: the spread (std) of the peak wrist height over waves and raises;
 * the standing pose: mean per-joint distance between the two sets' mean standing poses, in the
-  body frame (pelvis at the origin, facing +Z);
+  body frame (pelvis at the origin, facing +Z), from the still frames at the start of arm
+  actions (reference) and idles (corpus): :func:`still_lead`;
 * coverage: the mean distance (mean joint error, body frame) from a sample of reference frames
   to the nearest frame of the other set, against the nearest frame of the reference's *other*
   clips.
@@ -287,6 +288,19 @@ _REFERENCE_GROUPS = {"walk": ("walk",), "wave": ("wave-left-hand", "wave-right-h
                      "raise": ("raise-up-left-hand", "raise-up-right-hand", "raise-up-both-hands")}
 # Frames at the start of an arm-action clip, before the arm moves, taken as the standing pose.
 STANDING_LEAD_FRAMES = 8
+# ... but only while the body is still: the Bandai clips start their action at once (over their
+# first 8 frames the wrists already move at 0.3-3 m/s and, in the "active" style, rise 34 cm above
+# the pelvis on average), so 8 fixed frames measured the start of the wave, not a standing pose.
+# A frame counts while no joint moves faster than this on the way to the next one.
+STILL_JOINT_SPEED = 0.3  # m/s
+
+
+def still_lead(joints: np.ndarray, max_frames: int = STANDING_LEAD_FRAMES,
+               max_speed: float = STILL_JOINT_SPEED) -> np.ndarray:
+    """The first frames (at least one, at most ``max_frames``) before any joint moves at ``max_speed`` or more."""
+    fastest = np.linalg.norm(np.diff(joints[:max_frames], axis=0), axis=-1).max(axis=-1) * FPS
+    moving = np.flatnonzero(fastest >= max_speed)
+    return joints[:1 + (int(moving[0]) if len(moving) else len(fastest))]
 
 
 def group_reference(clips: Mapping[str, np.ndarray], contents: Mapping[str, str]) -> dict[str, list[np.ndarray]]:
@@ -298,7 +312,7 @@ def group_reference(clips: Mapping[str, np.ndarray], contents: Mapping[str, str]
             if content in names:
                 groups[group].append(joints)
                 if group in ("wave", "raise"):
-                    groups["stand"].append(joints[:STANDING_LEAD_FRAMES])
+                    groups["stand"].append(still_lead(joints))
     return groups
 
 
@@ -321,7 +335,7 @@ def group_corpus(samples: Sequence[SequentialSample]) -> dict[str, list[np.ndarr
             elif label.family == "raise_arms":
                 groups["raise"].append(part)
             elif label.family == "idle":
-                groups["stand"].append(part[:STANDING_LEAD_FRAMES])
+                groups["stand"].append(still_lead(part))
     return groups
 
 
