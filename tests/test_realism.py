@@ -58,3 +58,19 @@ def test_the_standing_pose_is_taken_only_from_still_frames(golden_joints: np.nda
     assert [len(c) for c in groups["stand"]] == [3]
     assert len(groups["wave"]) == 1 and len(groups["walk"]) == 1
     np.testing.assert_array_equal(groups["stand"][0], still[:3])
+
+
+def test_the_per_joint_table_puts_the_joint_that_differs_first(golden_joints: np.ndarray) -> None:
+    from seqmotion.evaluation.realism import standing_pose_by_joint
+
+    corpus_pose = uniform_skeleton(golden_joints.astype(np.float64))[:4]
+    performer = _with_longer_limbs(corpus_pose, 1.2)  # proportions alone: retargeted away
+    moved = performer.copy()
+    moved[:, sk.JOINT_INDEX["left_wrist"]] += np.array([0.0, 0.0, 0.05])  # the left hand 5 cm further forward
+    same = standing_pose_by_joint([performer], [corpus_pose]).splitlines()
+    assert len(same) == 2 + sk.NUM_JOINTS
+    assert all(line.endswith("| 0.0 |") for line in same[2:])
+    table = standing_pose_by_joint([moved], [corpus_pose]).splitlines()
+    first = table[2].split("|")
+    assert first[1].strip() == "left_wrist" and float(first[4]) > 1.0
+    assert all(line.endswith("| 0.0 |") for line in table[3:])

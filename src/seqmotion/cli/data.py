@@ -160,6 +160,7 @@ def _realism(args: argparse.Namespace) -> int:
         group_corpus,
         group_reference,
         realism_report,
+        standing_pose_by_joint,
     )
     from seqmotion.fileio import load_npy, write_text
     from seqmotion.render.realism_plots import plot_joint_speeds, plot_walk_speed, side_by_side_sheet
@@ -218,8 +219,13 @@ def _realism(args: argparse.Namespace) -> int:
                      plot_joint_speeds(reference["walk"], corpus["walk"], args.out / "joint_speeds.png"),
                      side_by_side_sheet(reference["walk"][0], corpus["walk"][0], args.out / "contact_sheet.png")]
     counts = ", ".join(f"{g}: {len(reference[g])} real / {len(corpus[g])} corpus" for g in reference)
+    by_joint = ""
+    if reference["stand"] and corpus["stand"]:
+        by_joint = ("## Standing pose by joint\n\nBody frame (pelvis at the origin, facing +Z), the reference "
+                    "retargeted onto the corpus's skeleton, largest difference first.\n\n"
+                    f"{standing_pose_by_joint(reference['stand'], corpus['stand'])}\n\n")
     write_text(args.out / "realism.md", f"# Realism: {args.corpus} against {args.reference}\n\nClips ({counts}).\n\n"
-               f"{report}\n\n" + "".join(f"![{p.stem}]({p.name})\n" for p in pictures))
+               f"{report}\n\n{by_joint}" + "".join(f"![{p.stem}]({p.name})\n" for p in pictures))
     print(report)
     return 0
 

@@ -266,6 +266,23 @@ def _pose_and_coverage_rows(reference: Mapping[str, Sequence[np.ndarray]], corpu
     return rows
 
 
+def standing_pose_by_joint(reference: Sequence[np.ndarray], corpus: Sequence[np.ndarray]) -> str:
+    """A Markdown table of where the two mean standing poses differ, joint by joint (body frame).
+
+    ``reference`` is retargeted onto the corpus's skeleton first, as for the headline row, so
+    the table shows posture, not proportions: the joints worth changing in a corpus generator.
+    """
+    real = _mean_standing_pose([uniform_skeleton(c) for c in reference])
+    ours = _mean_standing_pose(corpus)
+    lines = ["| joint | reference (x, y, z) m | corpus (x, y, z) m | distance cm |", "|---|---|---|---|"]
+    for index in np.argsort(-np.linalg.norm(real - ours, axis=-1)):
+        def xyz(point: np.ndarray) -> str:
+            return ", ".join(f"{v:+.3f}" for v in point)
+        lines.append(f"| {sk.JOINT_NAMES[index]} | {xyz(real[index])} | {xyz(ours[index])} | "
+                     f"{100 * np.linalg.norm(real[index] - ours[index]):.1f} |")
+    return "\n".join(lines)
+
+
 def format_report(rows: Sequence[RealismRow]) -> str:
     """A Markdown table: statistic, reference, corpus, ratio, within target."""
     lines = ["| statistic | unit | reference | corpus | corpus / reference | close |", "|---|---|---|---|---|---|"]
