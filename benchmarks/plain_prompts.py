@@ -8,11 +8,15 @@ measure a user would check (:func:`seqmotion.evaluation.label_following.measure_
 * "a person turns left / right ninety degrees": the body's peak turn (degrees, left positive);
 * "a person walks forward": metres travelled along the first frame's facing, and the ankles'
   height range per segment (the stepping a gliding walk lacks; the corpus lifts about 10 cm);
-* "kicks with the left / right leg": which leg acts (``acting_side``), L or R.
+* "kicks with the left / right leg": which leg acts (``acting_side``), L or R;
+* getting up after sitting, as a short script: "the person sits down on a chair" (3 s), then
+  "he stands up and walks forward" (4 s); and the same sitting, "he waves with his right hand"
+  (3 s), then "he stands up" (3 s): the body state of the last text's final 8 frames
+  (``classify_state``: ST standing, SI sitting, ...).
 
 Prints one table per measure, a row per model, and a summary row of how many seeds pass: a turn
 within 30 degrees of its angle with the right sign, a walk of at least 70% of 4 s at 1 m/s, a
-kick with the named leg.
+kick with the named leg, a script that ends standing.
 """
 
 from __future__ import annotations
@@ -23,14 +27,23 @@ import logging
 import numpy as np
 
 from autoencoder_turns import ankle_lift  # the same lift measure, from the script beside this one
-from seqmotion.data.labels import Side
-from seqmotion.evaluation.context import acting_side
+from seqmotion.data.labels import BodyState, Side
+from seqmotion.evaluation.context import acting_side, classify_state
 from seqmotion.evaluation.label_following import measure_segment
 from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
 
 TURNS = (("a person turns left ninety degrees", 90.0), ("a person turns right ninety degrees", -90.0))
 WALK = ("a person walks forward", 4.0)
 KICKS = (("a person kicks with the left leg", Side.LEFT), ("a person kicks with the right leg", Side.RIGHT))
+# (name, ((text, seconds), ...)): scripts whose last text gets up out of a seat.
+GETTING_UP = (
+    ("sit, then stand up and walk", (("the person sits down on a chair", 3.0),
+                                     ("he stands up and walks forward", 4.0))),
+    ("sit, wave, then stand up", (("the person sits down on a chair", 3.0), ("he waves with his right hand", 3.0),
+                                  ("he stands up", 3.0))),
+)
+# classify_state names, shortened for the table.
+_STATE_CODE = {state: state.name[:2] for state in BodyState}
 
 
 def _one(pipe: SequentialMotionPipeline, text: str, seconds: float, seed: int) -> np.ndarray:
@@ -48,6 +61,14 @@ def measure_model(model: str, seeds: int) -> dict[str, list]:
     rows["ankle_lift_cm"] = [100 * ankle_lift(j) for j in walks]
     for text, _ in KICKS:
         rows[text] = [acting_side(_one(pipe, text, 3.0, s), "kick").name[0] for s in range(seeds)]
+    for name, script in GETTING_UP:
+        texts, seconds = [t for t, _ in script], [d for _, d in script]
+        states = []
+        for seed in range(seeds):
+            motion = pipe(texts, seconds, GenerationOptions(seed=seed)).motions[0]
+            last = motion.joints[motion.spans[-1].start:motion.spans[-1].end]
+            states.append(_STATE_CODE[classify_state(last[-8:])])
+        rows[name] = states
     return rows
 
 
@@ -57,6 +78,8 @@ def passes(rows: dict[str, list]) -> dict[str, int]:
               for text, angle in TURNS}
     counts[WALK[0]] = sum(m >= 0.7 * WALK[1] for m in rows["walk_m"])
     counts.update({text: sum(side == want.name[0] for side in rows[text]) for text, want in KICKS})
+    counts.update({name: sum(state == _STATE_CODE[BodyState.STANDING] for state in rows[name])
+                   for name, _ in GETTING_UP})
     return counts
 
 
