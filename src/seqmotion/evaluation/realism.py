@@ -274,10 +274,11 @@ def standing_pose_by_joint(reference: Sequence[np.ndarray], corpus: Sequence[np.
     """
     real = _mean_standing_pose([uniform_skeleton(c) for c in reference])
     ours = _mean_standing_pose(corpus)
+    def xyz(point: np.ndarray) -> str:
+        return ", ".join(f"{v:+.3f}" for v in point)
+
     lines = ["| joint | reference (x, y, z) m | corpus (x, y, z) m | distance cm |", "|---|---|---|---|"]
     for index in np.argsort(-np.linalg.norm(real - ours, axis=-1)):
-        def xyz(point: np.ndarray) -> str:
-            return ", ".join(f"{v:+.3f}" for v in point)
         lines.append(f"| {sk.JOINT_NAMES[index]} | {xyz(real[index])} | {xyz(ours[index])} | "
                      f"{100 * np.linalg.norm(real[index] - ours[index]):.1f} |")
     return "\n".join(lines)
