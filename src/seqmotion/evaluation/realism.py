@@ -274,6 +274,7 @@ def standing_pose_by_joint(reference: Sequence[np.ndarray], corpus: Sequence[np.
     """
     real = _mean_standing_pose([uniform_skeleton(c) for c in reference])
     ours = _mean_standing_pose(corpus)
+
     def xyz(point: np.ndarray) -> str:
         return ", ".join(f"{v:+.3f}" for v in point)
 
