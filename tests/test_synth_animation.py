@@ -303,6 +303,17 @@ def test_keep_going_does_not_stop_at_the_boundary() -> None:
     assert stop_speed[75:85].min() < 0.1
 
 
+def test_the_raised_arm_stays_up_while_the_walk_keeps_going() -> None:
+    # "keeps his left arm raised while walking", then "keep going": version 3 raised the arm for
+    # 1.2-2 s of the joined run, so the second segment walked with it down.
+    walk = label("walk_and_raise_arm", duration=90, side=Side.LEFT, speed=Speed.NORMAL)
+    motion = animate(walk, dataclasses.replace(walk, reference=Reference.KEEP_GOING))
+    above = motion.joints[:, J["left_wrist"], 1] - motion.joints[:, J["left_shoulder"], 1]
+    assert (above[30:170] > 0.0).all()  # from the end of the raise to the fall at the very end
+    other = motion.joints[:, J["right_wrist"], 1] - motion.joints[:, J["right_shoulder"], 1]
+    assert (other < 0.0).all()
+
+
 def test_labels_that_do_not_chain_are_rejected() -> None:
     with pytest.raises(InputError, match="starts sitting"):
         animate(label("wave"), label("wave", BodyState.SITTING))

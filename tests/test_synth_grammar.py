@@ -351,11 +351,13 @@ def test_the_body_state_is_named_only_sometimes_and_never_wrongly(spec: Family) 
 
 
 @pytest.mark.parametrize("state", [BodyState.SITTING, BodyState.KNEELING, BodyState.CROUCHING])
-def test_standing_up_says_where_from(state: BodyState) -> None:
+def test_standing_up_says_where_from_or_plainly_stands_up(state: BodyState) -> None:
+    # Mostly "stands up from the chair"; sometimes plain "stands up", as users write it once the
+    # context says where they are (version 3 always named the place).
     label = SegmentLabel("stand_up", 60, state, BodyState.STANDING)
     cues = _STATE_CUES[state] - {"sit", "kneel", "low"}
-    for description in describe_many(label, n=100):
-        assert set(words_of(description.text)) & cues, description.text
+    named = sum(bool(set(words_of(d.text)) & cues) for d in describe_many(label, n=200))
+    assert 100 <= named <= 180, named
 
 
 _PRELUDE_VERBS = {"stand_up": {"stand", "get", "rise", "push", "return"},
@@ -381,7 +383,9 @@ def test_the_prelude_is_worded_before_the_action() -> None:
     label = SegmentLabel("walk", 120, BodyState.SITTING, BodyState.STANDING, direction=Direction.FORWARD,
                          distance_m=3.0, prelude="stand_up")
     texts = [d.text for d in describe_many(label, n=200)]
-    assert sum(bool(re.search(r"(chair|seat|sitting|seated)", t)) for t in texts) == len(texts)
+    named = sum(bool(re.search(r"(chair|seat|sitting|seated)", t)) for t in texts)
+    # ... and plain "stands up and walks forward", the README demo's last text.
+    assert 0.5 * len(texts) < named < len(texts)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 import pytest
 
-from seqmotion.data.labels import FAMILIES, BodyState, Direction, Reference, SegmentLabel, Side, Speed
+from seqmotion.data.labels import FAMILIES, BodyState, Category, Direction, Reference, SegmentLabel, Side, Speed
 from seqmotion.errors import InputError
 from seqmotion.synth.script import (
     MAX_SEGMENTS,
@@ -72,12 +72,35 @@ def test_statistics_referential_fraction_durations_and_balance(many):
 
     families = collections.Counter(label.family for label in labels)
     assert set(families) == {f.name for f in FAMILIES}
-    # Roughly balanced: no family more than 4x rarer than the most common one.
-    assert max(families.values()) / min(families.values()) < 4.0
+    # Roughly balanced: no action more than 4x rarer than the most common one. The walk ("walk
+    # back", "stands up and walks") and the transitions (the sit-act-get-up scenes) are
+    # commoner on purpose, but not overwhelming.
+    actions = [count for name, count in families.items()
+               if name != "walk" and FAMILY[name].category is not Category.TRANSITION]
+    assert max(actions) / min(actions) < 4.0
+    assert max(families.values()) / min(actions) < 6.0
 
     states = collections.Counter(label.state_before for label in labels)
     assert set(states) == set(BodyState)
     assert states[BodyState.SITTING] / len(labels) > 0.03
+
+
+def test_getting_up_after_acting_seated_is_common_and_comes_plain_or_with_a_walk(many):
+    # The README demo's pattern: sit down, act seated (twice), then "he stands up and walks
+    # forward". Version 3 drew it by chance, 20 times in 4,320 sequences (docs/training.md).
+    def seated_run_then_up(sequence: list[SegmentLabel], k: int) -> bool:
+        label = sequence[k]
+        return (label.state_before is BodyState.SITTING and label.state_after is BodyState.STANDING
+                and k >= 2 and sequence[k - 1].state_before is BodyState.SITTING
+                and sequence[k - 2].state_before is BodyState.SITTING)
+    ups = [s[k] for s in many for k in range(len(s)) if seated_run_then_up(s, k)]
+    assert len(ups) / len(many) > 0.02  # ~80 of 3,000 sequences
+    walks = [label for label in ups if label.family == "walk"]
+    assert sum(label.family == "stand_up" for label in ups) > len(walks) > 0.2 * len(ups)
+    assert all(label.prelude == "stand_up" for label in walks)
+    # As short as users ask for it: the demo's last text has 4 s.
+    assert any(label.duration <= 84 for label in walks)
+    assert all(label.distance_m is not None and label.distance_m >= 0.5 for label in walks)
 
 
 def test_context_decides_where_an_action_is_performed():

@@ -764,6 +764,12 @@ def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path
     code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g5"),
                             "--final-stage-sub-epochs", "10"], capsys)
     assert_one_line_error(code, err, "--final-stage-sub-epochs only applies to the generator stage")
+    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g5b"),
+                            "--init-from", "default"], capsys)
+    assert_one_line_error(code, err, "--init-from only applies to the generator stage")
+    code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny",
+                            "--out", str(tmp_path / "g5c"), "--init-from", str(tmp_path / "nowhere")], capsys)
+    assert_one_line_error(code, err, "model folder not found")
     code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g6"),
                             "--posterior-travel-scale", "0.5"], capsys)
     assert_one_line_error(code, err, "posterior_travel_scale must be in [1, 10]")
@@ -1212,3 +1218,50 @@ def test_an_autoencoder_with_its_own_root_path_weight_leaves_the_generator_free_
     assert ModelConfig.load(run / "model_config.json").lambda_root_path == 0.25
     code, _, err = run_cli(["train", "generator", *stage, "--max-steps", "1", "--ae-root-path", "1"], capsys)
     assert_one_line_error(code, err, "--ae-root-path only applies to the autoencoder stage")
+
+
+def test_fine_tuning_starts_from_the_model_its_autoencoder_and_the_full_length_stage(
+        small_data: Path, trained_generator: Path, tmp_path: Path) -> None:
+    from seqmotion.errors import CheckpointError
+
+    source = fresh_folder(trained_generator, tmp_path / "source")
+    run = tmp_path / "fine_tuned"
+    # A step too small to move: the weights saved are the ones training started from.
+    train = tiny_generator_config(epochs=None, max_steps=1, lr=1e-9, init_from=str(source))
+    result = train_generator(small_data, run, TINY, train, text_features=fake_cache(TINY))
+    # The generator's codes belong to its autoencoder and normaliser: both are taken over.
+    for name in ("autoencoder.safetensors", "normalizer.safetensors"):
+        assert (run / name).read_bytes() == (source / name).read_bytes()
+    stages = result.extra["curriculum_state"]
+    assert stages["stage_index"] == len(curriculum_config(TINY, train).stages) - 1
+    # The source's weights, not a fresh start's.
+    started = load_weights(source / "generator.safetensors")
+    tuned = load_weights(run / "generator.safetensors")
+    torch.manual_seed(train.seed)
+    fresh = SequentialMotionGenerator(TINY, fake_cache(TINY)).state_dict()
+    names = [k for k in started if k.startswith("vae.") and started[k].is_floating_point()]
+    moved = sum(float((tuned[k] - started[k]).norm()) for k in names)
+    apart = sum(float((fresh[k] - started[k]).norm()) for k in names)
+    assert moved < 1e-3 * apart
+
+    # Another autoencoder in the folder is refused, not mixed with the source's generator.
+    other = fresh_folder(trained_generator, tmp_path / "other")
+    (other / "autoencoder.safetensors").write_bytes((source / "generator.safetensors").read_bytes())
+    with pytest.raises(CheckpointError, match="differs from"):
+        train_generator(small_data, other, TINY, train, text_features=fake_cache(TINY))
+    (source / "generator.safetensors").unlink()
+    with pytest.raises(CheckpointError, match="generator.safetensors missing"):
+        train_generator(small_data, tmp_path / "third", TINY, train, text_features=fake_cache(TINY))
+
+
+def test_resuming_on_other_data_is_refused(small_data: Path, tmp_path: Path) -> None:
+    from seqmotion.errors import CheckpointError
+
+    config = dataclasses.replace(train_preset("autoencoder", "tiny"), max_steps=3, checkpoint_every=100)
+    run = tmp_path / "run"
+    train_autoencoder(small_data, run, TINY, config)
+    other = make_sequential_dataset(tmp_path / "other", num_sequences=20, seed=3)
+    # The normaliser of the first data stays in the folder; the resume itself must refuse.
+    with pytest.raises(CheckpointError, match="was trained on other data .*train_windows"):
+        train_autoencoder(other, run, TINY, dataclasses.replace(config, max_steps=6))
+    assert train_autoencoder(small_data, run, TINY, dataclasses.replace(config, max_steps=6)).steps == 6

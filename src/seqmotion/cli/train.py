@@ -143,6 +143,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            help="generator: save the mean of the weights at the end of the last stage's "
                                 "sub-epochs N, N+1, ... instead of the last weights (stochastic weight "
                                 "averaging; docs/training.md)")
+    extension.add_argument("--init-from", default=None, metavar="MODEL",
+                           help="generator: fine-tune this trained model ('default' or a folder): start from its "
+                                "generator, autoencoder and normaliser, at the full-length curriculum stage "
+                                "(docs/training.md, eleventh try)")
     extension.add_argument("--curriculum-patience", type=positive_int, default=None, metavar="N",
                            help="generator: a curriculum stage ends after N sub-epochs in a row without a new "
                                 "validation minimum (default 3, ST2M's); N at least the stage's cap turns the "
@@ -253,6 +257,8 @@ def build_model_config(args: argparse.Namespace) -> ModelConfig:
 
 def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
     """The preset's training settings with the command line's overrides."""
+    from seqmotion.modelio.pretrained import resolve_model_dir  # torch: only once training is asked for
+
     config = train_preset(args.stage, args.preset)
     changes: dict[str, object] = {"seed": args.seed, "device": args.device, "workers": args.workers}
     if args.max_steps is not None:
@@ -264,6 +270,8 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
             ("--final-stage-sub-epochs", "generator", "final_stage_sub_epochs", args.final_stage_sub_epochs),
             ("--final-stage-average-from", "generator", "final_stage_average_from", args.final_stage_average_from),
             ("--max-sub-epochs", "generator", "max_sub_epochs", args.max_sub_epochs),
+            ("--init-from", "generator", "init_from",
+             None if args.init_from is None else str(resolve_model_dir(args.init_from).resolve())),
             ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity),
             ("--generated-weight", "decoder", "generated_weight", args.generated_weight),
             ("--decoder-root-path", "decoder", "lambda_root_path", args.decoder_root_path),
@@ -307,7 +315,7 @@ def canonical_command(args: argparse.Namespace) -> list[str]:
                         ("--final-stage-sub-epochs", args.final_stage_sub_epochs),
                         ("--curriculum-patience", args.curriculum_patience),
                         ("--final-stage-average-from", args.final_stage_average_from),
-                        ("--max-sub-epochs", args.max_sub_epochs)):
+                        ("--max-sub-epochs", args.max_sub_epochs), ("--init-from", args.init_from)):
         if value is not None:
             command += [flag, str(value)]
     for folder in args.extra_data:

@@ -487,12 +487,15 @@ STATE_PREFIXES: dict[BodyState, tuple[str, ...]] = {
 # Where "stand up" starts from.
 FROM_STATE: dict[BodyState, tuple[str, ...]] = {
     BodyState.STANDING: ("",),
+    # The empty phrases give plain "he stands up", what users write once the context says where
+    # they are; version 3 always named the chair, knees or floor.
     BodyState.SITTING: ("from the chair", "from {poss} seat", "out of the chair", "from <sit:ing>",
-                        "from a <seat:past> position", "from the chair"),
-    BodyState.KNEELING: ("from <kneel:ing>", "from {poss} knees", "from a <kneel:ing> position", "off {poss} knees"),
+                        "from a <seat:past> position", "from the chair", "", "", ""),
+    BodyState.KNEELING: ("from <kneel:ing>", "from {poss} knees", "from a <kneel:ing> position", "off {poss} knees",
+                         "", ""),
     BodyState.CROUCHING: ("from the crouch", "from <crouch:ing>", "from a <crouch:ing> position",
-                          "out of the crouch"),
-    BodyState.LYING: ("from the floor", "off the floor", "from the ground"),
+                          "out of the crouch", "", ""),
+    BodyState.LYING: ("from the floor", "off the floor", "from the ground", ""),
 }
 
 # Nouns a repetition can be counted in: key -> (singular, plural).

@@ -24,6 +24,7 @@ import numpy as np
 
 from seqmotion.data.labels import (
     FAMILIES,
+    FAMILY_BY_NAME,
     BodyState,
     Category,
     Direction,
@@ -69,9 +70,40 @@ class ScriptConfig:
         (BodyState.CROUCHING, 0.25, 0.6),
         (BodyState.LYING, 0.55, 0.2),
     )
+    # The same two chances when the previous segment was already an action in this state (a
+    # seated wave): getting up after it is asked for more often. Version 3 used leave_or_stay's:
+    # 62 stand-ups after a seated action in 4,320 training sequences, none after two (the demo),
+    # and the models trained on it stayed seated there (docs/training.md, tenth try).
+    leave_or_stay_after_action: tuple[tuple[BodyState, float, float], ...] = (
+        (BodyState.SITTING, 0.45, 0.3),
+        (BodyState.KNEELING, 0.45, 0.3),
+        (BodyState.CROUCHING, 0.45, 0.3),
+        (BodyState.LYING, 0.55, 0.2),
+    )
+    # Seated, kneeling or crouching, the chance (drawn after the two above) of asking to travel
+    # at once, "stands up and walks forward": a travelling family, which gets the transition to
+    # standing as its prelude, drawn with these weights. Version 3 left such requests to the
+    # remainder ("any family"): 5 walks after sitting in 5,400 sequences. Not from lying: getting
+    # up from the floor takes longer than a prelude is given.
+    get_up_and_go_probability: float = 0.15
+    get_up_and_go_states: tuple[BodyState, ...] = (BodyState.SITTING, BodyState.KNEELING, BodyState.CROUCHING)
+    get_up_and_go_families: tuple[tuple[str, float], ...] = (
+        ("walk", 0.55), ("jog", 0.1), ("run", 0.05), ("tiptoe", 0.05), ("walk_sideways", 0.05),
+        ("walk_circle", 0.05), ("walk_s_shape", 0.05), ("turn", 0.1),
+    )
     # Weight of the transitions out of standing relative to other families (1.0), so that
     # enough segments happen seated, kneeling, crouching or lying.
     leave_standing_weight: float = 2.5
+    # Chance that a sequence of 3 or more segments is a scene: sit down (kneel, crouch), one or
+    # two actions there, then get up, plainly or to travel at once ("he stands up and walks
+    # forward"), the README demo's pattern. Version 3 drew it only by chance: 20 times in 4,320
+    # training sequences, and no model trained on it got up after two seated actions.
+    scene_probability: float = 0.18
+    scene_two_actions_probability: float = 0.6  # of a scene with room for two (4 or 5 segments)
+    scene_states: tuple[tuple[BodyState, float], ...] = (
+        (BodyState.SITTING, 0.6), (BodyState.KNEELING, 0.2), (BodyState.CROUCHING, 0.2),
+    )
+    scene_get_up_and_go_probability: float = 0.5
 
 
 DEFAULT_SCRIPT = ScriptConfig()
@@ -86,6 +118,9 @@ _ACTION_FRAMES: dict[Category, tuple[int, int, int]] = {
 }
 _TURN_FRAMES = (40, 48, 80)  # a turn on the spot takes one to four seconds
 _PRELUDE_FRAMES = (36, 60)  # standing up / sitting down before the requested action
+# Users give "stands up and walks forward" about as long as a walk alone (the demo: 4 s), so
+# a get-up-and-go's action after its prelude is short: 1.5-5.5 s, most often 1.8 s.
+_GET_UP_AND_GO_ACTION_FRAMES = (30, 36, 110)
 
 # Repetitions (low, high, frames one repetition needs at normal speed).
 _REPETITIONS: dict[str, tuple[int, int, int]] = {
@@ -197,6 +232,8 @@ def sample_sequence(
     """
     if not MIN_SEGMENTS <= num_segments <= MAX_SEGMENTS:
         raise InputError(f"a sequence has {MIN_SEGMENTS} to {MAX_SEGMENTS} segments, got {num_segments}")
+    if num_segments >= 3 and rng.random() < config.scene_probability:
+        return _sample_scene(rng, num_segments, config)
     labels: list[SegmentLabel] = []
     state = BodyState.STANDING
     for _ in range(num_segments):
@@ -204,9 +241,45 @@ def sample_sequence(
         if labels:
             label = _sample_reference(rng, labels[-1], config)
         if label is None:
-            label = _sample_fresh(rng, state, config)
+            label = _sample_fresh(rng, state, labels[-1] if labels else None, config)
         labels.append(label)
         state = label.state_after
+    return labels
+
+
+def _sample_scene(rng: np.random.Generator, num_segments: int, config: ScriptConfig) -> list[SegmentLabel]:
+    """Standing actions, then enter a state, act there once or twice, and get up at the end."""
+    states, weights = zip(*config.scene_states, strict=True)
+    chances = np.asarray(weights, dtype=np.float64)
+    state = states[int(rng.choice(len(states), p=chances / chances.sum()))]
+    in_state = 2 if num_segments > 3 and rng.random() < config.scene_two_actions_probability else 1
+    labels: list[SegmentLabel] = []
+    standing = [f for f in FAMILIES if BodyState.STANDING in f.states and f.category is not Category.TRANSITION]
+    for _ in range(num_segments - 2 - in_state):
+        family = standing[int(rng.integers(len(standing)))]
+        labels.append(_sample_parameters(rng, family, BodyState.STANDING, BodyState.STANDING, None))
+    enter = transition_between(BodyState.STANDING, state)
+    assert enter is not None  # every scene state has a transition from standing
+    labels.append(_sample_parameters(rng, enter, BodyState.STANDING, state, None))
+    allowed = [f for f in FAMILIES if state in f.states and f.category is not Category.TRANSITION]
+    for k in range(in_state):
+        label = _sample_reference(rng, labels[-1], config) if k else None
+        if label is None:
+            family = allowed[int(rng.integers(len(allowed)))]
+            label = _sample_parameters(rng, family, state, state, None)
+        labels.append(label)
+    if rng.random() < config.scene_get_up_and_go_probability:
+        names, weights = zip(*config.get_up_and_go_families, strict=True)
+        chances = np.asarray(weights, dtype=np.float64)
+        family = FAMILY_BY_NAME[names[int(rng.choice(len(names), p=chances / chances.sum()))]]
+        placement = performed_state(family, state)
+        assert placement is not None  # every get-up-and-go family is performed standing
+        performed, prelude = placement
+        labels.append(_sample_parameters(rng, family, state, performed, prelude, short_action=True))
+    else:
+        leave = transition_between(state, BodyState.STANDING)
+        assert leave is not None
+        labels.append(_sample_parameters(rng, leave, state, BodyState.STANDING, None))
     return labels
 
 
@@ -214,32 +287,40 @@ def sample_sequence(
 # Fresh (non-referential) segments
 
 
-def _sample_fresh(rng: np.random.Generator, state: BodyState, config: ScriptConfig) -> SegmentLabel:
+def _sample_fresh(rng: np.random.Generator, state: BodyState, previous: SegmentLabel | None,
+                  config: ScriptConfig) -> SegmentLabel:
     while True:
-        family = _pick_family(rng, state, config)
+        family, get_up_and_go = _pick_family(rng, state, previous, config)
         placement = performed_state(family, state)
         if placement is not None:
             break
     performed, prelude = placement
     state_after = family.end_state if family.end_state is not None else performed
-    return _sample_parameters(rng, family, state, state_after, prelude)
+    return _sample_parameters(rng, family, state, state_after, prelude, short_action=get_up_and_go)
 
 
-def _pick_family(rng: np.random.Generator, state: BodyState, config: ScriptConfig) -> Family:
+def _pick_family(rng: np.random.Generator, state: BodyState, previous: SegmentLabel | None,
+                 config: ScriptConfig) -> tuple[Family, bool]:
+    """The next fresh family in ``state``, and whether it is a get-up-and-go request."""
     if state is not BodyState.STANDING:
-        exit_probability, stay_probability = next(
-            (leave, stay) for s, leave, stay in config.leave_or_stay if s is state
-        )
+        after_action = previous is not None and previous.state_before is state
+        table = config.leave_or_stay_after_action if after_action else config.leave_or_stay
+        exit_probability, stay_probability = next((leave, stay) for s, leave, stay in table if s is state)
+        go_probability = config.get_up_and_go_probability if state in config.get_up_and_go_states else 0.0
         draw = rng.random()
         if draw < exit_probability:
             exit_family = transition_between(state, BodyState.STANDING)
             if exit_family is not None:
-                return exit_family
+                return exit_family, False
         elif draw < exit_probability + stay_probability:
             allowed = [f for f in FAMILIES if state in f.states and f.category is not Category.TRANSITION]
-            return allowed[int(rng.integers(len(allowed)))]
+            return allowed[int(rng.integers(len(allowed)))], False
+        elif draw < exit_probability + stay_probability + go_probability:
+            names, weights = zip(*config.get_up_and_go_families, strict=True)
+            chances = np.asarray(weights, dtype=np.float64)
+            return FAMILY_BY_NAME[names[int(rng.choice(len(names), p=chances / chances.sum()))]], True
     weights = np.array([config.leave_standing_weight if _leaves_standing(f) else 1.0 for f in FAMILIES])
-    return FAMILIES[int(rng.choice(len(FAMILIES), p=weights / weights.sum()))]
+    return FAMILIES[int(rng.choice(len(FAMILIES), p=weights / weights.sum()))], False
 
 
 def _leaves_standing(family: Family) -> bool:
@@ -251,10 +332,13 @@ def _triangular_frames(rng: np.random.Generator, low: int, mode: int, high: int)
 
 
 def _sample_parameters(
-    rng: np.random.Generator, family: Family, state_before: BodyState, state_after: BodyState, prelude: str | None
+    rng: np.random.Generator, family: Family, state_before: BodyState, state_after: BodyState, prelude: str | None,
+    *, short_action: bool = False,
 ) -> SegmentLabel:
     params = family.params
     low, mode, high = _TURN_FRAMES if family.name == "turn" else _ACTION_FRAMES[family.category]
+    if short_action:
+        low, mode, high = _GET_UP_AND_GO_ACTION_FRAMES
     action_frames = _triangular_frames(rng, low, mode, high)
     prelude_frames = int(rng.integers(_PRELUDE_FRAMES[0], _PRELUDE_FRAMES[1] + 1)) if prelude else 0
     duration = min(MAX_FRAMES, action_frames + prelude_frames)

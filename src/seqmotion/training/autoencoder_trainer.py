@@ -27,6 +27,7 @@ from seqmotion.data.folders import (
     load_training_split,
     training_normalizer,
 )
+from seqmotion.data.sequential import corpus_identity
 from seqmotion.errors import DataFormatError
 from seqmotion.fileio import check_output_location
 from seqmotion.model import AutoencoderLosses, ModelConfig, MotionAutoencoder, autoencoder_loss
@@ -61,7 +62,7 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     val_set = _windows(data_root, "val", data_format, normalizer, train_config.window, extra)
     if len(train_set) == 0:
         raise DataFormatError(f"no training motion of {data_root} is as long as the {train_config.window}-frame window")
-    data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+    data_info = {"root": str(Path(data_root).resolve()), "format": data_format, "corpus": corpus_identity(data_root),
                  "train_windows": len(train_set), "val_windows": len(val_set),
                  "extra_data": [str(e.resolve()) for e in extra]}
 

@@ -157,13 +157,15 @@ class GeneratorTrainConfig(StageTrainConfig):
     text means "the other side" of the first is listed (built-in corpus labels; 1 = as is).
     ``final_stage_average_from``: from the last stage's sub-epoch N on, keep the mean of the
     weights at the end of each of its sub-epochs, and save that mean as the trained generator
-    (None: the last weights, as ST2M does).
+    (None: the last weights, as ST2M does). ``init_from``: a trained model folder to fine-tune:
+    training starts from its generator, with its autoencoder and normaliser, at the last
+    (full-length) curriculum stage (None: from scratch).
     """
 
     config_label = "generator training config"
     # Added after version 1 was released; these values reproduce the runs written before.
     added_field_defaults = MappingProxyType({"final_stage_sub_epochs": None, "other_side_repeats": 1,
-                                             "final_stage_average_from": None})
+                                             "final_stage_average_from": None, "init_from": None})
 
     lr: float = 2e-4
     decoder_lr_scale: float = 0.1
@@ -175,6 +177,7 @@ class GeneratorTrainConfig(StageTrainConfig):
     sub_epoch_steps: int | None = None
     other_side_repeats: int = 1
     final_stage_average_from: int | None = None
+    init_from: str | None = None
 
     def validate(self) -> None:
         super().validate()

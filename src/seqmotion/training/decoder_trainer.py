@@ -41,6 +41,7 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from seqmotion.data.folders import SplitData, check_extra_data, check_split, detect_data_format, load_training_split
+from seqmotion.data.sequential import corpus_identity
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
 from seqmotion.fileio import check_output_location
 from seqmotion.model import FrozenTextFeatureCache, ModelConfig, SequentialMotionGenerator, decoder_refinement_loss
@@ -100,7 +101,7 @@ def train_decoder(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[
     if crossing == 0:
         log.warning("no training window of %s crosses a text boundary (single-segment clips?): the decoder is "
                     "refined on motion it never sees a transition in", data_root)
-    data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+    data_info = {"root": str(Path(data_root).resolve()), "format": data_format, "corpus": corpus_identity(data_root),
                  "extra_data": [str(e.resolve()) for e in extra], "train_windows": len(train_set),
                  "val_windows": len(val_set), "train_windows_crossing_a_boundary": round(crossing, 4),
                  "refined_from_generator_sha256": refined_from}

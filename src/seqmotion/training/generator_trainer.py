@@ -27,9 +27,11 @@
 from __future__ import annotations
 
 import dataclasses
+import filecmp
 import logging
 import math
 import os
+import shutil
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -48,8 +50,9 @@ from seqmotion.data.folders import (
     load_training_split,
     training_normalizer,
 )
+from seqmotion.data.sequential import corpus_identity
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
-from seqmotion.fileio import check_output_location
+from seqmotion.fileio import atomic_path, check_output_location
 from seqmotion.model import (
     START_TEXT,
     FrozenTextFeatureCache,
@@ -58,7 +61,7 @@ from seqmotion.model import (
     join_texts,
 )
 from seqmotion.modelio.checkpoint import load_weights, save_weights
-from seqmotion.modelio.pretrained import AUTOENCODER_FILE, DECODER_FILE, GENERATOR_FILE
+from seqmotion.modelio.pretrained import AUTOENCODER_FILE, DECODER_FILE, GENERATOR_FILE, NORMALIZER_FILE
 from seqmotion.representation import Normalizer
 from seqmotion.training.config import CurriculumConfig, GeneratorTrainConfig, curriculum_config
 from seqmotion.training.datasets import (
@@ -68,7 +71,7 @@ from seqmotion.training.datasets import (
     collate_pairs,
     collate_single_as_pairs,
 )
-from seqmotion.training.distributed import Runtime, all_reduce_mean, single_process_runtime
+from seqmotion.training.distributed import Runtime, all_reduce_mean, barrier, single_process_runtime
 from seqmotion.training.loop import TrainingLoop
 from seqmotion.training.run_folder import (
     StageResult,
@@ -224,6 +227,9 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     for split in ("train", "val"):
         check_split(data_root, split)
     extra = check_extra_data(extra_data)
+    init_weights = None
+    if train_config.init_from is not None:  # before the folder is touched
+        init_weights = _fine_tune_source(Path(train_config.init_from), run, runtime)
     ae_path = run / AUTOENCODER_FILE
     if not ae_path.is_file():  # before the folder is touched: a refused run leaves nothing behind
         raise CheckpointError(
@@ -238,7 +244,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
     train_set, val_set, collate, text_pairs = generator_pairs(data_root, data_format, normalizer, model_config,
                                                                train_config.other_side_repeats, extra=extra)
-    data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+    data_info = {"root": str(Path(data_root).resolve()), "format": data_format, "corpus": corpus_identity(data_root),
                  "extra_data": [str(e.resolve()) for e in extra],
                  "train_items": len(train_set), "val_items": len(val_set)}
     sentences, tokens = text_feature_requests(model_config, text_pairs)
@@ -250,6 +256,12 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
         model.autoencoder.load_state_dict(_autoencoder_weights(ae_path))
     except RuntimeError as exc:
         raise CheckpointError(f"{ae_path} does not fit this model config (trained with other sizes?)") from exc
+    if init_weights is not None:  # a resumed run's own weights replace these in loop.resume()
+        try:
+            model.load_state_dict(init_weights)
+        except RuntimeError as exc:
+            raise CheckpointError(f"the generator of {train_config.init_from} does not fit this model config "
+                                  "(--init-from needs the same preset and mode)") from exc
     model.to(runtime.device)
     model.set_feature_normalizer(normalizer)
     optimizer = torch.optim.Adam(model.parameter_groups(train_config.lr, train_config.decoder_lr_scale))
@@ -273,8 +285,9 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     setup_s = time.perf_counter() - started
     loop = TrainingLoop(stage="generator", model=model, optimizer=optimizer, config=train_config, runtime=runtime,
                         run_dir=run, train_step=train_step, eval_step=eval_step, save_weights=save,
-                        clip_groups=gradient_clip_groups(model), tensorboard=tensorboard)
-    state = CurriculumState()
+                        clip_groups=gradient_clip_groups(model), tensorboard=tensorboard, data_info=data_info)
+    # Fine-tuning starts at the full-length stage: the source learned the short ones.
+    state = CurriculumState(stage_index=len(curriculum.stages) - 1) if init_weights is not None else CurriculumState()
     if resume and loop.resume() and "curriculum" in loop.state.extra:
         state = CurriculumState.from_dict(loop.state.extra["curriculum"], curriculum)
     write_stage_record(run, train_config, {**data_info, "curriculum_stages": list(curriculum.stages)}, runtime, None,
@@ -409,6 +422,33 @@ def _save_weight_average(model: nn.Module, average: Mapping[str, Any] | None, av
         save()
     log.info("saved the mean of the last stage's weights over %d sub-epochs (from sub-epoch %d)",
              int(average["count"]), average_from)
+
+
+def _fine_tune_source(source: Path, run: Path, runtime: Runtime) -> dict[str, torch.Tensor]:
+    """The generator weights of ``source`` to start from; its autoencoder and normaliser go into ``run``.
+
+    The generator's codes only mean something to the autoencoder it was trained with, and that
+    autoencoder only to its normaliser, so both are taken over. A ``run`` that already holds
+    other ones is refused rather than silently mixed.
+    """
+    needed = (GENERATOR_FILE, AUTOENCODER_FILE, NORMALIZER_FILE)
+    missing = [name for name in needed if not (source / name).is_file()]
+    if missing:
+        raise CheckpointError(f"--init-from {source}: {', '.join(missing)} missing (a trained model folder is "
+                              "needed)")
+    for name in (AUTOENCODER_FILE, NORMALIZER_FILE):
+        target = run / name
+        if target.is_file() and not filecmp.cmp(source / name, target, shallow=False):
+            raise CheckpointError(f"{target} differs from {source / name}: fine-tune into an empty folder or one "
+                                  "made by an earlier --init-from of the same model")
+    weights = load_weights(source / GENERATOR_FILE)
+    if runtime.is_main:
+        for name in (AUTOENCODER_FILE, NORMALIZER_FILE):
+            if not (run / name).is_file():
+                with atomic_path(run / name) as partial:  # a killed copy leaves no half file
+                    shutil.copyfile(source / name, partial)
+    barrier(runtime)
+    return weights
 
 
 def _autoencoder_weights(path: Path) -> dict[str, torch.Tensor]:

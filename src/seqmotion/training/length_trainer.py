@@ -25,6 +25,7 @@ from seqmotion.data.folders import (
     load_training_split,
     training_normalizer,
 )
+from seqmotion.data.sequential import corpus_identity
 from seqmotion.errors import DataFormatError
 from seqmotion.fileio import check_output_location
 from seqmotion.model import FrozenTextFeatureCache, LengthEstimator, ModelConfig, length_loss
@@ -59,7 +60,7 @@ def train_length(data_root: str | os.PathLike[str], run_dir: str | os.PathLike[s
     val_set = TextLengthDataset(load_training_split(data_root, "val", data_format, extra), unit, frames)
     if len(train_set) == 0:
         raise DataFormatError(f"{data_root} has no training caption with a motion of at least {unit} frames")
-    data_info = {"root": str(Path(data_root).resolve()), "format": data_format,
+    data_info = {"root": str(Path(data_root).resolve()), "format": data_format, "corpus": corpus_identity(data_root),
                  "extra_data": [str(e.resolve()) for e in extra],
                  "train_items": len(train_set), "val_items": len(val_set)}
     use_tagged = model_config.local_text_encoder == "glove"

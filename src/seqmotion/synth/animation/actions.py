@@ -124,8 +124,14 @@ def perform_wave(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
 
 def perform_raise_arms(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
     """Raise the arm(s) overhead, hold, lower; amplitude sets how high."""
+    return _raise_arms(cue, rng, hold_whole_segment=False)
+
+
+def _raise_arms(cue: Cue, rng: np.random.Generator, *, hold_whole_segment: bool) -> SegmentTrack:
+    """The raise, held for 1.2-2 s or, with ``hold_whole_segment``, until the segment ends."""
     track = _start(cue)
-    when = timing(cue, 0.6, 0.6, 1.2 + 0.8 * rng.random())
+    hold_s = 1.2 + 0.8 * rng.random()
+    when = timing(cue, 0.6, 0.6, None if hold_whole_segment else hold_s)
     # Anything from a raise to shoulder height to straight overhead (see perform_wave).
     up = arm(min(178.0, float(rng.uniform(95.0, 178.0)) * cue.amplitude), float(rng.uniform(10.0, 45.0)), 0.0,
              float(rng.uniform(4.0, 30.0)))
@@ -752,9 +758,15 @@ def perform_walk_and_wave(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
 
 
 def perform_walk_and_raise_arm(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
-    """Walk with the named arm raised overhead for a while."""
+    """Walk with the named arm raised overhead, kept up until the walk ends.
+
+    Held for the whole segment, not for a raise's 1.2-2 s: the texts say "keeps his left arm
+    raised while walking", and a "keep going" segment performed in one run with it showed the
+    walk with the arm down (corpus version 3).
+    """
     walking = gait.perform_travel(_walk_cue(cue, "walk"), rng)
-    return _layer_arm(walking, cue, perform_raise_arms(_in_place(cue), rng), _arm_sides(cue))
+    raised = _raise_arms(_in_place(cue), rng, hold_whole_segment=True)
+    return _layer_arm(walking, cue, raised, _arm_sides(cue))
 
 
 def perform_walk_and_clap(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
