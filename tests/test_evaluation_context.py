@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from seqmotion import skeleton
 from seqmotion.data.labels import BodyState, Reference, Side
 from seqmotion.evaluation.context import ContextResult, acting_side, check_sequence, classify_state
 from seqmotion.evaluation.transitions import transition_fluency
@@ -48,6 +49,20 @@ def test_checker_catches_wrong_states_and_sides(real_sequences):
                 assert classify_state(standing) == BodyState.STANDING
                 wrong_state += 1
     assert wrong_side > 0 and wrong_state > 0
+
+
+def test_a_raised_arm_held_up_while_walking_is_the_acting_side():
+    """The held arm moves less than the other one swinging with the gait; its height tells."""
+    from seqmotion.data.labels import SegmentLabel, Speed
+    from seqmotion.synth.animation import Style, animate_sequence
+
+    for side in (Side.LEFT, Side.RIGHT):
+        label = SegmentLabel("walk_and_raise_arm", 120, BodyState.STANDING, BodyState.STANDING, side=side,
+                             speed=Speed.NORMAL)
+        motion = animate_sequence([label], np.random.default_rng(0), Style())
+        assert acting_side(motion.joints, "walk_and_raise_arm") is side
+        mirrored = (motion.joints * np.array([-1.0, 1.0, 1.0]))[:, list(skeleton.MIRROR_PERMUTATION)]
+        assert acting_side(mirrored, "walk_and_raise_arm") is not side
 
 
 def test_transition_fluency_known_answer():

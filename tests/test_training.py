@@ -1250,7 +1250,7 @@ def test_fine_tuning_starts_from_the_model_its_autoencoder_and_the_full_length_s
     with pytest.raises(CheckpointError, match="differs from"):
         train_generator(small_data, other, TINY, train, text_features=fake_cache(TINY))
     (source / "generator.safetensors").unlink()
-    with pytest.raises(CheckpointError, match="generator.safetensors missing"):
+    with pytest.raises(CheckpointError, match=r"generator\.safetensors missing"):
         train_generator(small_data, tmp_path / "third", TINY, train, text_features=fake_cache(TINY))
 
 
@@ -1262,6 +1262,6 @@ def test_resuming_on_other_data_is_refused(small_data: Path, tmp_path: Path) -> 
     train_autoencoder(small_data, run, TINY, config)
     other = make_sequential_dataset(tmp_path / "other", num_sequences=20, seed=3)
     # The normaliser of the first data stays in the folder; the resume itself must refuse.
-    with pytest.raises(CheckpointError, match="was trained on other data .*train_windows"):
+    with pytest.raises(CheckpointError, match=r"was trained on other data .*train_windows"):
         train_autoencoder(other, run, TINY, dataclasses.replace(config, max_steps=6))
     assert train_autoencoder(small_data, run, TINY, dataclasses.replace(config, max_steps=6)).steps == 6

@@ -11,7 +11,8 @@ text (the paper's motivating case):
 * **other hand** (or foot): "now with the other hand" names no side; the acting limb must be the
   opposite of the previous text's. The acting wrist (or ankle, for leg actions) is the one that
   moves more relative to the body; for one-legged stances and hops, whose side names the leg
-  the body stands on, it is the lower foot.
+  the body stands on, it is the lower foot; for raised arms, which are held up, the wrist
+  higher above its shoulder.
 
 The same checks run on the real motions first; their accuracy there says how much to trust
 the checker (it should be near 1).
@@ -42,6 +43,10 @@ SITTING_MIN_FEET_OFFSET = 0.26
 LEG_FAMILIES = frozenset({"kick", "stomp", "lunge", "knee_raise", "leg_swing_seated", "hop", "stand_on_one_leg",
                           "kneel_down"})
 SUPPORTING_LEG_FAMILIES = frozenset({"hop", "stand_on_one_leg"})
+# Families whose side names an arm held up: while walking, the other arm swings with the gait
+# and travels further than the raised one (corpus version 4 holds the raise for the whole
+# walk, and 25 of its 44 test walks with a raised arm read as the wrong side by movement).
+RAISED_ARM_FAMILIES = frozenset({"raise_arms", "walk_and_raise_arm"})
 
 
 def classify_state(joints: np.ndarray) -> BodyState:
@@ -85,6 +90,10 @@ def acting_side(joints: np.ndarray, family: str) -> Side:
         left = joints[:, _J["left_ankle"], 1].mean()
         right = joints[:, _J["right_ankle"], 1].mean()
         return Side.LEFT if left < right else Side.RIGHT
+    if family in RAISED_ARM_FAMILIES:
+        left, right = (float((joints[:, _J[f"{side}_wrist"], 1] - joints[:, _J[f"{side}_shoulder"], 1]).mean())
+                       for side in ("left", "right"))
+        return Side.LEFT if left > right else Side.RIGHT
     left, right = limb_activity(joints, "ankle" if family in LEG_FAMILIES else "wrist")
     return Side.LEFT if left > right else Side.RIGHT
 

@@ -358,6 +358,10 @@ def _sample_parameters(
     if "direction" in params:
         choices, weights = _DIRECTIONS[family.name]
         direction = choices[int(rng.choice(len(choices), p=weights))]
+        if short_action and direction is Direction.BACKWARD:
+            # Straight back from a chair walks into it, and the stand-up itself carries the body
+            # 0.3 m forward: a short backward walk after it did not cover its distance.
+            direction = Direction.FORWARD
         fields["direction"] = direction
     if "angle_deg" in params:
         angles, weights = _TURN_ANGLES
