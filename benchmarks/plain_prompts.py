@@ -12,11 +12,14 @@ measure a user would check (:func:`seqmotion.evaluation.label_following.measure_
 * getting up after sitting, as a short script: "the person sits down on a chair" (3 s), then
   "he stands up and walks forward" (4 s); and the same sitting, "he waves with his right hand"
   (3 s), then "he stands up" (3 s): the body state of the last text's final 8 frames
-  (``classify_state``: ST standing, SI sitting, ...).
+  (``classify_state``: ST standing, SI sitting, ...);
+* the README demo (``seqmotion demo``'s texts and durations) and the same with its last text
+  given as two, "he stands up" (3 s) and "he walks forward" (4 s): metres walked along the
+  facing in the last text.
 
 Prints one table per measure, a row per model, and a summary row of how many seeds pass: a turn
 within 30 degrees of its angle with the right sign, a walk of at least 70% of 4 s at 1 m/s, a
-kick with the named leg, a script that ends standing.
+kick with the named leg, a script that ends standing, a demo that walks at least 1.5 m at the end.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import logging
 import numpy as np
 
 from autoencoder_turns import ankle_lift  # the same lift measure, from the script beside this one
+from seqmotion.cli.demo import DEMO_SCRIPT
 from seqmotion.data.labels import BodyState, Side
 from seqmotion.evaluation.context import acting_side, classify_state
 from seqmotion.evaluation.label_following import measure_segment
@@ -42,6 +46,12 @@ GETTING_UP = (
     ("sit, wave, then stand up", (("the person sits down on a chair", 3.0), ("he waves with his right hand", 3.0),
                                   ("he stands up", 3.0))),
 )
+# The demo, and the demo with "he stands up and walks forward" given as two texts.
+DEMO = tuple((item.split("#")[0], float(item.split("#")[1])) for item in DEMO_SCRIPT)
+DEMOS = (("demo: metres walked in the last text", DEMO),
+         ("demo, last text split in two: metres walked", (*DEMO[:-1], ("he stands up", 3.0),
+                                                          ("he walks forward", 4.0))))
+DEMO_WALK_M = 1.5  # what the demo test asks of the last text
 # classify_state names, shortened for the table.
 _STATE_CODE = {state: state.name[:2] for state in BodyState}
 
@@ -69,6 +79,13 @@ def measure_model(model: str, seeds: int) -> dict[str, list]:
             last = motion.joints[motion.spans[-1].start:motion.spans[-1].end]
             states.append(_STATE_CODE[classify_state(last[-8:])])
         rows[name] = states
+    for name, script in DEMOS:
+        texts, seconds = [t for t, _ in script], [d for _, d in script]
+        metres = []
+        for seed in range(seeds):
+            motion = pipe(texts, seconds, GenerationOptions(seed=seed)).motions[0]
+            metres.append(measure_segment(motion.joints[motion.spans[-1].start:motion.spans[-1].end]).forward_m)
+        rows[name] = metres
     return rows
 
 
@@ -80,6 +97,7 @@ def passes(rows: dict[str, list]) -> dict[str, int]:
     counts.update({text: sum(side == want.name[0] for side in rows[text]) for text, want in KICKS})
     counts.update({name: sum(state == _STATE_CODE[BodyState.STANDING] for state in rows[name])
                    for name, _ in GETTING_UP})
+    counts.update({name: sum(m >= DEMO_WALK_M for m in rows[name]) for name, _ in DEMOS})
     return counts
 
 
