@@ -269,9 +269,7 @@ def _sample_scene(rng: np.random.Generator, num_segments: int, config: ScriptCon
             label = _sample_parameters(rng, family, state, state, None)
         labels.append(label)
     if rng.random() < config.scene_get_up_and_go_probability:
-        names, weights = zip(*config.get_up_and_go_families, strict=True)
-        chances = np.asarray(weights, dtype=np.float64)
-        family = FAMILY_BY_NAME[names[int(rng.choice(len(names), p=chances / chances.sum()))]]
+        family = _get_up_and_go_family(rng, config)
         placement = performed_state(family, state)
         assert placement is not None  # every get-up-and-go family is performed standing
         performed, prelude = placement
@@ -316,11 +314,16 @@ def _pick_family(rng: np.random.Generator, state: BodyState, previous: SegmentLa
             allowed = [f for f in FAMILIES if state in f.states and f.category is not Category.TRANSITION]
             return allowed[int(rng.integers(len(allowed)))], False
         elif draw < exit_probability + stay_probability + go_probability:
-            names, weights = zip(*config.get_up_and_go_families, strict=True)
-            chances = np.asarray(weights, dtype=np.float64)
-            return FAMILY_BY_NAME[names[int(rng.choice(len(names), p=chances / chances.sum()))]], True
+            return _get_up_and_go_family(rng, config), True
     weights = np.array([config.leave_standing_weight if _leaves_standing(f) else 1.0 for f in FAMILIES])
     return FAMILIES[int(rng.choice(len(FAMILIES), p=weights / weights.sum()))], False
+
+
+def _get_up_and_go_family(rng: np.random.Generator, config: ScriptConfig) -> Family:
+    """The travelling family of a "stands up and walks forward" request."""
+    names, weights = zip(*config.get_up_and_go_families, strict=True)
+    chances = np.asarray(weights, dtype=np.float64)
+    return FAMILY_BY_NAME[names[int(rng.choice(len(names), p=chances / chances.sum()))]]
 
 
 def _leaves_standing(family: Family) -> bool:
