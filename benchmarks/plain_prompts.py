@@ -35,6 +35,7 @@ from seqmotion.data.labels import BodyState, Side
 from seqmotion.evaluation.context import acting_side, classify_state
 from seqmotion.evaluation.label_following import measure_segment
 from seqmotion.pipeline import GenerationOptions, SequentialMotionPipeline
+from seqmotion.pipeline.script import parse_item
 
 TURNS = (("a person turns left ninety degrees", 90.0), ("a person turns right ninety degrees", -90.0))
 WALK = ("a person walks forward", 4.0)
@@ -47,7 +48,7 @@ GETTING_UP = (
                                   ("he stands up", 3.0))),
 )
 # The demo, and the demo with "he stands up and walks forward" given as two texts.
-DEMO = tuple((item.split("#")[0], float(item.split("#")[1])) for item in DEMO_SCRIPT)
+DEMO = tuple((item.text, item.seconds) for item in map(parse_item, DEMO_SCRIPT))
 DEMOS = (("demo: metres walked in the last text", DEMO),
          ("demo, last text split in two: metres walked", (*DEMO[:-1], ("he stands up", 3.0),
                                                           ("he walks forward", 4.0))))

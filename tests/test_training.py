@@ -1252,6 +1252,7 @@ def test_fine_tuning_starts_from_the_model_its_autoencoder_and_the_full_length_s
     (source / "generator.safetensors").unlink()
     with pytest.raises(CheckpointError, match=r"generator\.safetensors missing"):
         train_generator(small_data, tmp_path / "third", TINY, train, text_features=fake_cache(TINY))
+    assert not (tmp_path / "third").exists()  # a refused run leaves nothing behind
 
 
 def test_resuming_on_other_data_is_refused(small_data: Path, tmp_path: Path) -> None:

@@ -227,16 +227,18 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
     for split in ("train", "val"):
         check_split(data_root, split)
     extra = check_extra_data(extra_data)
-    init_weights = None
-    if train_config.init_from is not None:  # before the folder is touched
-        init_weights = _fine_tune_source(Path(train_config.init_from), run, runtime)
+    source = None if train_config.init_from is None else Path(train_config.init_from)
+    if source is not None:  # before the folder is touched: a refused run leaves nothing behind
+        _check_fine_tune_source(source, run)
     ae_path = run / AUTOENCODER_FILE
-    if not ae_path.is_file():  # before the folder is touched: a refused run leaves nothing behind
+    if source is None and not ae_path.is_file():  # before the folder is touched
         raise CheckpointError(
             f"{ae_path} not found: train the autoencoder into this folder first (seqmotion train autoencoder "
             f"--out {run} ...)"
         )
     prepare_model_folder(run, model_config, runtime, stage="generator")
+    if source is not None:  # before the folder's normaliser is read
+        _take_over_autoencoder(source, run, runtime)
     if (run / DECODER_FILE).is_file() and runtime.is_main:
         log.warning("%s holds a decoder refined from an earlier generator; once this stage writes a new "
                     "generator, run `seqmotion train decoder --no-resume --out %s ...` again (the pipeline "
@@ -256,9 +258,9 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
         model.autoencoder.load_state_dict(_autoencoder_weights(ae_path))
     except RuntimeError as exc:
         raise CheckpointError(f"{ae_path} does not fit this model config (trained with other sizes?)") from exc
-    if init_weights is not None:  # a resumed run's own weights replace these in loop.resume()
+    if source is not None:  # a resumed run's own weights replace these in loop.resume()
         try:
-            model.load_state_dict(init_weights)
+            model.load_state_dict(load_weights(source / GENERATOR_FILE))
         except RuntimeError as exc:
             raise CheckpointError(f"the generator of {train_config.init_from} does not fit this model config "
                                   "(--init-from needs the same preset and mode)") from exc
@@ -287,7 +289,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
                         run_dir=run, train_step=train_step, eval_step=eval_step, save_weights=save,
                         clip_groups=gradient_clip_groups(model), tensorboard=tensorboard, data_info=data_info)
     # Fine-tuning starts at the full-length stage: the source learned the short ones.
-    state = CurriculumState(stage_index=len(curriculum.stages) - 1) if init_weights is not None else CurriculumState()
+    state = CurriculumState(stage_index=len(curriculum.stages) - 1) if source is not None else CurriculumState()
     if resume and loop.resume() and "curriculum" in loop.state.extra:
         state = CurriculumState.from_dict(loop.state.extra["curriculum"], curriculum)
     write_stage_record(run, train_config, {**data_info, "curriculum_stages": list(curriculum.stages)}, runtime, None,
@@ -424,31 +426,32 @@ def _save_weight_average(model: nn.Module, average: Mapping[str, Any] | None, av
              int(average["count"]), average_from)
 
 
-def _fine_tune_source(source: Path, run: Path, runtime: Runtime) -> dict[str, torch.Tensor]:
-    """The generator weights of ``source`` to start from; its autoencoder and normaliser go into ``run``.
+# What --init-from takes over from the source besides its generator: the generator's codes only
+# mean something to the autoencoder it was trained with, and that autoencoder only to its normaliser.
+_FINE_TUNE_SHARED = (AUTOENCODER_FILE, NORMALIZER_FILE)
 
-    The generator's codes only mean something to the autoencoder it was trained with, and that
-    autoencoder only to its normaliser, so both are taken over. A ``run`` that already holds
-    other ones is refused rather than silently mixed.
-    """
-    needed = (GENERATOR_FILE, AUTOENCODER_FILE, NORMALIZER_FILE)
-    missing = [name for name in needed if not (source / name).is_file()]
+
+def _check_fine_tune_source(source: Path, run: Path) -> None:
+    """Refuse a source that is not a trained model, or a ``run`` holding another autoencoder."""
+    missing = [name for name in (GENERATOR_FILE, *_FINE_TUNE_SHARED) if not (source / name).is_file()]
     if missing:
         raise CheckpointError(f"--init-from {source}: {', '.join(missing)} missing (a trained model folder is "
                               "needed)")
-    for name in (AUTOENCODER_FILE, NORMALIZER_FILE):
+    for name in _FINE_TUNE_SHARED:
         target = run / name
         if target.is_file() and not filecmp.cmp(source / name, target, shallow=False):
             raise CheckpointError(f"{target} differs from {source / name}: fine-tune into an empty folder or one "
                                   "made by an earlier --init-from of the same model")
-    weights = load_weights(source / GENERATOR_FILE)
+
+
+def _take_over_autoencoder(source: Path, run: Path, runtime: Runtime) -> None:
+    """Copy the source's autoencoder and normaliser into ``run`` (those already there are the same)."""
     if runtime.is_main:
-        for name in (AUTOENCODER_FILE, NORMALIZER_FILE):
+        for name in _FINE_TUNE_SHARED:
             if not (run / name).is_file():
                 with atomic_path(run / name) as partial:  # a killed copy leaves no half file
                     shutil.copyfile(source / name, partial)
     barrier(runtime)
-    return weights
 
 
 def _autoencoder_weights(path: Path) -> dict[str, torch.Tensor]:

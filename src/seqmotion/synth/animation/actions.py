@@ -130,7 +130,7 @@ def perform_raise_arms(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
 def _raise_arms(cue: Cue, rng: np.random.Generator, *, hold_whole_segment: bool) -> SegmentTrack:
     """The raise, held for 1.2-2 s or, with ``hold_whole_segment``, until the segment ends."""
     track = _start(cue)
-    hold_s = 1.2 + 0.8 * rng.random()
+    hold_s = 1.2 + 0.8 * rng.random()  # drawn either way: a plain raise keeps its version 3 draws
     when = timing(cue, 0.6, 0.6, None if hold_whole_segment else hold_s)
     # Anything from a raise to shoulder height to straight overhead (see perform_wave).
     up = arm(min(178.0, float(rng.uniform(95.0, 178.0)) * cue.amplitude), float(rng.uniform(10.0, 45.0)), 0.0,
