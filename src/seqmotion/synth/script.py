@@ -9,7 +9,9 @@ the paper's motivating example:
 * a family that needs another state gets the transition to it as ``prelude`` (a seated
   person asked to walk stands up first);
 * about 15% of segments are referential ("now with the other hand", "do it again, faster",
-  "walk back to where you started", "keep going"); their labels carry the resolved action.
+  "walk back to where you started", "keep going"); their labels carry the resolved action;
+* some sequences are scenes: sit down (kneel, crouch), act there once or twice, then get up,
+  plainly or to set off at once ("he stands up and walks forward").
 
 Everything here is about *what* happens. How it moves is ``animation``'s job and how it is
 worded is ``grammar``'s, so parameters are sampled in the units the label defines (frames,
