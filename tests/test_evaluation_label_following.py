@@ -65,13 +65,10 @@ def test_checker_is_right_on_every_family_of_real_motions(real_sequences):
     assert len(counted) >= 30
     low = {family: round(total.family_accuracies()[family], 3) for family in counted
            if total.family_accuracies()[family] < 0.9}
-    # A corpus bug, not the checker's: a walk in a circle and the "again, faster" / "keep going"
-    # segments after it are performed as one run (synth.animation.sequence._runs), and the run's
-    # turning is shared out over its frames, so a short piece turns less than the 120° a circle
-    # shows (75° and 112° in this fixture; 0.98 on the whole version 4 test split). Fixing it
-    # changes corpus version 4, which the shipped model and evaluator are trained on; left for
-    # the next corpus version. (Version 3's walk with a raised arm, listed here before, is fixed.)
-    assert set(low) <= {"walk_circle"}, low
+    # Version 4 had one low family here, walk_circle: a circle and its "keep going" pieces were
+    # performed as one circle, so a short piece turned less than 120°. Version 5 walks one circle
+    # per segment (synth.animation.gait.perform_circle).
+    assert not low, low
 
 
 def test_a_still_figure_fails_every_action_that_moves(real_sequences):

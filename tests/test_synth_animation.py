@@ -20,6 +20,7 @@ from seqmotion.data.labels import (
     Speed,
 )
 from seqmotion.errors import InputError
+from seqmotion.evaluation.label_following import measure_segment
 from seqmotion.synth.animation import PERFORMERS, SequenceMotion, Style, animate_sequence, ik, poses, rig, sample_style
 from seqmotion.synth.animation.style import smooth_noise
 
@@ -312,6 +313,31 @@ def test_the_raised_arm_stays_up_while_the_walk_keeps_going() -> None:
     assert (above[30:170] > 0.0).all()  # from the end of the raise to the fall at the very end
     other = motion.joints[:, J["right_wrist"], 1] - motion.joints[:, J["right_shoulder"], 1]
     assert (other < 0.0).all()
+
+
+def test_a_circle_and_its_keep_going_segment_each_walk_a_circle() -> None:
+    # Performed as one run, version 4 walked one circle over both segments: a short piece turned
+    # less than the label checker's 120 degrees.
+    circle = label("walk_circle", duration=60, direction=Direction.LEFT)
+    motion = animate(circle, dataclasses.replace(circle, duration=180, reference=Reference.KEEP_GOING))
+    for start, end in ((0, 60), (60, 240)):
+        turned = measure_segment(motion.joints[start:end]).peak_turn_deg
+        assert turned >= 150.0, (start, turned)
+
+
+def test_rising_to_walk_off_is_quicker_than_rising_to_stay() -> None:
+    # "stands up and walks forward" in the 4 s users give it: a 2.2 s rise left 1.8 s to walk.
+    sit = label("sit_down", duration=60)
+    stay = label("stand_up", BodyState.SITTING, duration=80)
+    go = label("walk", BodyState.SITTING, duration=80, performed=BodyState.STANDING, prelude="stand_up",
+               direction=Direction.FORWARD, distance_m=2.0)
+
+    def frames_to_stand(motion: SequenceMotion) -> int:
+        height = motion.joints[60:, 0, 1]
+        return int(np.argmax(height >= height.max() - 0.02))
+    assert frames_to_stand(animate(sit, go)) <= frames_to_stand(animate(sit, stay)) - 10
+    walked = animate(sit, go).joints
+    assert np.linalg.norm((walked[-1, 0] - walked[60, 0])[[0, 2]]) >= 1.8
 
 
 def test_labels_that_do_not_chain_are_rejected() -> None:

@@ -96,11 +96,13 @@ def test_getting_up_after_acting_seated_is_common_and_comes_plain_or_with_a_walk
     ups = [s[k] for s in many for k in range(len(s)) if seated_run_then_up(s, k)]
     assert len(ups) / len(many) > 0.02  # ~80 of 3,000 sequences
     walks = [label for label in ups if label.family == "walk"]
-    assert sum(label.family == "stand_up" for label in ups) > len(walks) > 0.2 * len(ups)
+    assert len(walks) > 0.2 * len(ups) and sum(label.family == "stand_up" for label in ups) > 0.2 * len(ups)
     assert all(label.prelude == "stand_up" for label in walks)
-    # As short as users ask for it: the demo's last text has 4 s.
-    assert any(label.duration <= 84 for label in walks)
     assert all(label.distance_m is not None and label.distance_m >= 0.5 for label in walks)
+    # As short as users ask for it: the demo's last text has 4 s. Version 4 had 15 such walks in
+    # its 4,320 training sequences, and the model trained on it stood after the demo's stand-up.
+    all_get_up_walks = [label for s in many for label in s if label.prelude == "stand_up" and label.family == "walk"]
+    assert sum(label.duration <= 84 for label in all_get_up_walks) > 0.3 * len(all_get_up_walks) > 30
 
 
 def test_context_decides_where_an_action_is_performed():

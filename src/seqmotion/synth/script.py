@@ -87,7 +87,9 @@ class ScriptConfig:
     # standing as its prelude, drawn with these weights. Version 3 left such requests to the
     # remainder ("any family"): 5 walks after sitting in 5,400 sequences. Not from lying: getting
     # up from the floor takes longer than a prelude is given.
-    get_up_and_go_probability: float = 0.15
+    # Version 4 drew 0.15: 15 of its training get-up-and-go segments lasted 4.2 s or less (the
+    # demo gives 4 s), and the model fine-tuned on it got up in the demo and then stood.
+    get_up_and_go_probability: float = 0.25
     get_up_and_go_states: tuple[BodyState, ...] = (BodyState.SITTING, BodyState.KNEELING, BodyState.CROUCHING)
     get_up_and_go_families: tuple[tuple[str, float], ...] = (
         ("walk", 0.55), ("jog", 0.1), ("run", 0.05), ("tiptoe", 0.05), ("walk_sideways", 0.05),
@@ -105,7 +107,7 @@ class ScriptConfig:
     scene_states: tuple[tuple[BodyState, float], ...] = (
         (BodyState.SITTING, 0.6), (BodyState.KNEELING, 0.2), (BodyState.CROUCHING, 0.2),
     )
-    scene_get_up_and_go_probability: float = 0.5
+    scene_get_up_and_go_probability: float = 0.65  # version 4: 0.5
 
 
 DEFAULT_SCRIPT = ScriptConfig()
@@ -121,8 +123,12 @@ _ACTION_FRAMES: dict[Category, tuple[int, int, int]] = {
 _TURN_FRAMES = (40, 48, 80)  # a turn on the spot takes one to four seconds
 _PRELUDE_FRAMES = (36, 60)  # standing up / sitting down before the requested action
 # Users give "stands up and walks forward" about as long as a walk alone (the demo: 4 s), so
-# a get-up-and-go's action after its prelude is short: 1.5-5.5 s, most often 1.8 s.
-_GET_UP_AND_GO_ACTION_FRAMES = (30, 36, 110)
+# a get-up-and-go's action after its prelude is short: 1.5-5 s, most often 2.2 s. Its prelude is
+# the quick rise of someone about to set off (animation.sequence.RISE_TO_GO_SECONDS: 1.5 s at
+# normal tempo), not the 2.2 s rise to stay standing; version 4 budgeted the slow one (1.8-3 s)
+# and left the walk 1.8 s: its 4-second get-up-and-go segments covered a median 1.3 m.
+_GET_UP_AND_GO_ACTION_FRAMES = (30, 44, 100)
+_GET_UP_AND_GO_PRELUDE_FRAMES = (28, 36)
 
 # Repetitions (low, high, frames one repetition needs at normal speed).
 _REPETITIONS: dict[str, tuple[int, int, int]] = {
@@ -345,7 +351,8 @@ def _sample_parameters(
     if short_action:
         low, mode, high = _GET_UP_AND_GO_ACTION_FRAMES
     action_frames = _triangular_frames(rng, low, mode, high)
-    prelude_frames = int(rng.integers(_PRELUDE_FRAMES[0], _PRELUDE_FRAMES[1] + 1)) if prelude else 0
+    prelude_low, prelude_high = _GET_UP_AND_GO_PRELUDE_FRAMES if short_action else _PRELUDE_FRAMES
+    prelude_frames = int(rng.integers(prelude_low, prelude_high + 1)) if prelude else 0
     duration = min(MAX_FRAMES, action_frames + prelude_frames)
     action_frames = duration - prelude_frames
 

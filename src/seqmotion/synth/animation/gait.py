@@ -446,13 +446,18 @@ def perform_turn(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
 
 
 def perform_circle(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
-    """One full circle, counter-clockwise (to the left) unless the label says right."""
+    """One full circle per segment, counter-clockwise (to the left) unless the label says right.
+
+    A circle and its "keep going" segments are performed as one walk; with one circle for all of
+    them (corpus version 4), each piece turned less than the label checker's 120 degrees.
+    """
     gait = GAITS["walk"]
     speed = _speed_of(cue, gait) * 0.8
     start, end = _active_window(cue, None)
     length = speed * (end - start) / FPS
-    radius = float(np.clip(length / (2.0 * np.pi), 0.5, 2.0))
-    length = min(length, 2.0 * np.pi * radius)
+    circles = cue.segment_count
+    radius = float(np.clip(length / (2.0 * np.pi * circles), 0.5, 2.0))
+    length = min(length, 2.0 * np.pi * radius * circles)
     sign = -1.0 if cue.label.direction is Direction.RIGHT else 1.0
     interval = FPS / (gait.cadence * cue.tempo)
     progress, activity = _progress(cue.frames, start, end, interval)

@@ -34,6 +34,10 @@ from seqmotion.synth.animation.track import Cue, SegmentTrack, rotate_xz, split
 
 PERFORMERS = {**gait.PERFORMERS, **actions.PERFORMERS, **transitions.PERFORMERS}
 _MIN_ACTION_FRAMES = 16  # what is left for the action after a prelude
+# Seconds of a stand-up before travelling ("stands up and walks forward"): someone about to set
+# off rises quicker than someone who stays (transitions.PRELUDE_SECONDS["stand_up"], 2.2 s),
+# leaning into the first step. Version 4 rose in 2.2 s before a walk, too.
+RISE_TO_GO_SECONDS = 1.5
 
 
 def _check(labels: Sequence[SegmentLabel]) -> None:
@@ -93,7 +97,10 @@ class _Walker:
 
 def _prelude_frames(label: SegmentLabel, style: Style) -> int:
     """Frames given to a label's prelude: its natural duration, leaving the action some frames."""
-    wanted = round(transitions.PRELUDE_SECONDS[label.prelude] * FPS / style.tempo)
+    seconds = transitions.PRELUDE_SECONDS[label.prelude]
+    if label.prelude == "stand_up" and label.spec.moves_root:
+        seconds = RISE_TO_GO_SECONDS
+    wanted = round(seconds * FPS / style.tempo)
     return int(np.clip(wanted, 12, max(12, label.duration - _MIN_ACTION_FRAMES)))
 
 
@@ -120,7 +127,7 @@ def animate_sequence(labels: Sequence[SegmentLabel], rng: np.random.Generator, s
             tracks.append(prelude)
             lengths[0] -= lead
         cue = Cue(head.family, _joined(labels, run), sum(lengths), stance, style, walker.goal_for(head),
-                  spans_segments=len(run) > 1)
+                  segment_count=len(run))
         walker.remember(head)
         action = PERFORMERS[head.family](cue, rng)
         # A run performed as one is cut back into its segments; each piece carries on the last.

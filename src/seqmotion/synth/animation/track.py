@@ -129,9 +129,14 @@ class Cue:
     start: Stance  # where the body is at the first frame
     style: Style
     goal: np.ndarray | None = None  # (x, z) to walk to, in segment-local coordinates
-    # The cue spans several segments ("keep going"): spread the travel over all its frames instead
-    # of arriving early and standing through the later segments.
-    spans_segments: bool = False
+    # Segments the cue spans ("keep going"): the travel is spread over all their frames instead
+    # of arriving early and standing through the later segments, and a circle walks one circle
+    # per segment.
+    segment_count: int = 1
+
+    @property
+    def spans_segments(self) -> bool:
+        return self.segment_count > 1
 
     @property
     def tempo(self) -> float:
