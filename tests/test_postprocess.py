@@ -58,7 +58,10 @@ def test_lifted_foot_is_left_alone_and_the_correction_fades():
     locked, _ = lock_feet(joints, features, blend=3)
     correction = np.linalg.norm((locked - joints)[:, _J["left_foot"]], axis=-1)
     assert correction[19] > 0.08 and correction[24:].max() < 1e-9
-    assert np.all(np.diff(correction[19:24]) < 0)  # fades out monotonically
+    steps = -np.diff(correction[19:24])
+    assert np.all(steps > 0)  # fades out monotonically
+    # Eased (smoothstep): it leaves the hold and reaches zero gently, with no corner in the knee's path.
+    assert steps[0] < 0.6 * steps[1] and steps[-1] < 0.6 * steps[-2]
 
 
 def test_streaming_pieces_lock_like_the_whole_motion():

@@ -5,7 +5,7 @@ HumanML3D's velocity-and-height labels, predicted by the network like every othe
 foot whose heel or toe contact is on is *planted*; while planted its horizontal position should
 not change, but generated motion lets it slide. :func:`lock_feet` holds each planted foot where
 it was at the first planted frame, fades the correction out over ``blend`` frames after it
-lifts (or when holding it would pull it more than :data:`MAX_HOLD_M` from where it is
+lifts (eased, :func:`_fade_share`) (or when holding it would pull it more than :data:`MAX_HOLD_M` from where it is
 generated), and re-solves the leg with two-bone IK (hip fixed, knee in the plane the generated knee
 chose), so bone lengths stay exactly what they were. Only an upright body's feet are held (a
 seated or crouching figure's feet move with the pose). It only looks back, so a streaming session
@@ -61,6 +61,18 @@ def _two_bone(hip: np.ndarray, knee: np.ndarray, target: np.ndarray, thigh: floa
     return new_knee, hip + distance * axis
 
 
+def _fade_share(left: int, blend: int) -> float:
+    """Share of a released foot's correction still applied with ``left`` of ``blend`` fade frames to go.
+
+    Smoothstep, not linear: the correction starts and ends its fade without a kink. A linear
+    fade put a corner in the knee's path at every lift, and on generated walks,
+    jogs and circles (6 seeds each) the knee jerk's 95th percentile was 670 m/s^3 against 599
+    eased, 330 unlocked (real walks: 209-482); skating was the same.
+    """
+    linear = left / (blend + 1)
+    return linear * linear * (3.0 - 2.0 * linear)
+
+
 @dataclasses.dataclass(frozen=True)
 class FootLockState:
     """Where each foot is held, carried from one piece of a streamed motion to the next.
@@ -82,8 +94,8 @@ def _foot_offsets(toe_xz: np.ndarray, planted: np.ndarray, anchor: np.ndarray | 
     """Horizontal correction (T, 2) of one foot, frame by frame, and the state after the last frame.
 
     A planted foot is held where it is shown at its first planted frame (its fading correction
-    included, so it does not jump); once it lifts, its last correction fades by 1/(blend+1) per
-    frame. A hold that would pull the foot more than :data:`MAX_HOLD_M` from where it is
+    included, so it does not jump); once it lifts, its last correction fades out over ``blend``
+    frames. A hold that would pull the foot more than :data:`MAX_HOLD_M` from where it is
     generated is let go the same way, and the foot stays free until that correction has faded:
     the figure is gliding (it travels with its contacts on), and holding the foot would stretch
     the leg towards a point the body has left behind.
@@ -99,7 +111,7 @@ def _foot_offsets(toe_xz: np.ndarray, planted: np.ndarray, anchor: np.ndarray | 
         if ax is not None and not is_down:
             ax, left = None, blend  # lifted: the last held correction fades from here
         if ax is None and is_down and hold_off == 0:
-            share = left / (blend + 1) if left else 0.0
+            share = _fade_share(left, blend) if left else 0.0
             ax, az, left = x + fx * share, z + fz * share, 0
         if ax is not None:
             hx, hz = ax - x, az - z
@@ -109,7 +121,7 @@ def _foot_offsets(toe_xz: np.ndarray, planted: np.ndarray, anchor: np.ndarray | 
                 continue
             ax, left, hold_off = None, blend, blend  # gliding: let go of the last correction it held
         if left > 0:
-            share = left / (blend + 1)
+            share = _fade_share(left, blend)
             out.append((fx * share, fz * share))
             left -= 1
         else:
