@@ -554,3 +554,26 @@ def test_describe_is_deterministic_given_the_rng() -> None:
 
     assert run(0) == run(0)
     assert run(0) != run(1)
+
+
+def test_standing_up_is_mostly_worded_as_users_write_it() -> None:
+    # "stands up" and "gets up" are drawn 4x and 2x as often as the other wordings: drawn evenly,
+    # "stands up and walks forward" came 4 times in 4,320 training sequences, and the model took
+    # it for a plain "stands up" (docs/training.md, twelfth try).
+    plain = SegmentLabel("stand_up", 60, BodyState.SITTING, BodyState.STANDING)
+    go = SegmentLabel("walk", 80, BodyState.SITTING, BodyState.STANDING, direction=Direction.FORWARD,
+                      speed=Speed.NORMAL, distance_m=2.0, prelude="stand_up")
+    for label in (plain, go):
+        texts = [d.text for d in describe_many(label, n=400, split="train")]
+        stands = sum(bool(re.search(r"\bstand(s|ing)? up\b", t)) for t in texts) / len(texts)
+        gets = sum(bool(re.search(r"\b(get|gets|getting|got) up\b", t)) for t in texts) / len(texts)
+        assert 0.3 < stands < 0.55 and 0.12 < gets < 0.35, (label.family, stands, gets)
+    go_texts = [d.text for d in describe_many(go, n=400, split="train")]
+    assert any(re.search(r"stands up (and|then)", t) and "walk" in t for t in go_texts)
+
+
+def test_weighted_templates_must_exist() -> None:
+    from seqmotion.synth.grammar import engine
+    with pytest.raises(RuntimeError, match="not in its tuple"), pytest.MonkeyPatch.context() as patch:
+        patch.setattr(engine, "TEMPLATE_WEIGHTS", {"stand_up": {"<stand> upp": 2.0}})
+        engine._compile("stand_up", ("<stand> up",))

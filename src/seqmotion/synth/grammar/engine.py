@@ -33,7 +33,7 @@ from seqmotion.synth import lexicon as lx
 from seqmotion.synth.grammar.notation import LiteralPart, Part, Piece, SlotPart, parse
 from seqmotion.synth.grammar.rates import RATES
 from seqmotion.synth.grammar.slots import STATE_SLOTS, Context, pick, render, say_one_of
-from seqmotion.synth.grammar.templates import FAMILY_TEMPLATES, REFERENCE_TEMPLATES
+from seqmotion.synth.grammar.templates import FAMILY_TEMPLATES, REFERENCE_TEMPLATES, TEMPLATE_WEIGHTS
 
 Split = Literal["train", "val", "test"]
 _SPLITS = ("train", "val", "test")
@@ -65,6 +65,7 @@ class _Template:
     names_state: bool  # already says the body state ({posture}, {from_state})
     single_clause: bool  # no "and" of its own, so it can lead into the action as a prelude
     test_only: bool
+    weight: float = 1.0  # relative chance of being drawn (templates.TEMPLATE_WEIGHTS)
 
     @property
     def imperative_only(self) -> bool:
@@ -79,6 +80,9 @@ def _test_only_count(n_templates: int) -> int:
 
 def _compile(kind: str, texts: Sequence[str]) -> tuple[_Template, ...]:
     first_reserved = len(texts) - _test_only_count(len(texts))
+    weights = TEMPLATE_WEIGHTS.get(kind, {})
+    if set(weights) - set(texts):
+        raise RuntimeError(f"{kind}: weighted templates not in its tuple: {sorted(set(weights) - set(texts))}")
     templates = []
     for index, text in enumerate(texts):
         voices = _VOICES
@@ -90,7 +94,7 @@ def _compile(kind: str, texts: Sequence[str]) -> tuple[_Template, ...]:
         names_state = any(isinstance(p, SlotPart) and p.name in STATE_SLOTS for p in parts)
         single_clause = not any(isinstance(p, LiteralPart) and p.choices[0].surface == "and" for p in parts)
         templates.append(_Template(f"{kind}.{index}", parts, voices, names_state, single_clause,
-                                   index >= first_reserved))
+                                   index >= first_reserved, weights.get(text, 1.0)))
     return tuple(templates)
 
 
@@ -128,7 +132,10 @@ def _choose_template(kind: str, rng: np.random.Generator, split: str, needs_clau
     candidates = [t for t in _TEMPLATES[kind]
                   if (split == "test" or not t.test_only) and not (needs_clause and t.imperative_only)
                   and (t.single_clause or not single_clause)]
-    return pick(rng, candidates)
+    if all(t.weight == 1.0 for t in candidates):
+        return pick(rng, candidates)  # the draw of every unweighted family, as before weights existed
+    chances = np.array([t.weight for t in candidates])
+    return candidates[int(rng.choice(len(candidates), p=chances / chances.sum()))]
 
 
 def _choose_voice(rng: np.random.Generator, allowed: tuple[str, ...]) -> str:

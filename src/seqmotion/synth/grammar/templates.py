@@ -490,6 +490,16 @@ FAMILY_TEMPLATES: dict[str, tuple[str, ...]] = {
 }
 
 
+# How much more often than the family's other templates a template is drawn (1 unless listed).
+# Users write "stands up" and "gets up" far more than "pushes himself up"; drawn evenly (corpus
+# version 4 and the draft of version 5), "stands up and walks forward" came 4 times in 4,320
+# training sequences, and the model took it for a plain "stands up" while "rises to his feet
+# and walks straight ahead" walked (docs/training.md, twelfth try).
+TEMPLATE_WEIGHTS: dict[str, dict[str, float]] = {
+    "stand_up": {"<stand> up {from_state} {speed}": 4.0, "<get> up {from_state} {speed}": 2.0},
+}
+
+
 # Referential texts: they name what changes relative to the previous text ("other", "faster",
 # "back"), never the resolved side, speed, direction or distance.
 REFERENCE_TEMPLATES: dict[Reference, tuple[str, ...]] = {
