@@ -15,11 +15,13 @@ measure a user would check (:func:`seqmotion.evaluation.label_following.measure_
   (``classify_state``: ST standing, SI sitting, ...);
 * the README demo (``seqmotion demo``'s texts and durations) and the same with its last text
   given as two, "he stands up" (3 s) and "he walks forward" (4 s): metres walked along the
-  facing in the last text.
+  facing in the last text;
+* seven ways of asking to get up and walk (``GET_UP_WORDINGS``), each for 4 s after the demo's
+  sitting and seated wave: metres walked in it.
 
 Prints one table per measure, a row per model, and a summary row of how many seeds pass: a turn
 within 30 degrees of its angle with the right sign, a walk of at least 70% of 4 s at 1 m/s, a
-kick with the named leg, a script that ends standing, a demo that walks at least 1.5 m at the end.
+kick with the named leg, a script that ends standing, a demo or wording that walks at least 1.5 m at the end.
 """
 
 from __future__ import annotations
@@ -53,6 +55,13 @@ DEMOS = (("demo: metres walked in the last text", DEMO),
          ("demo, last text split in two: metres walked", (*DEMO[:-1], ("he stands up", 3.0),
                                                           ("he walks forward", 4.0))))
 DEMO_WALK_M = 1.5  # what the demo test asks of the last text
+# Ways of asking to get up and walk, each for 4 s after the demo's sitting and seated wave: the
+# eleventh try's model read them all as a plain "he stands up" (docs/training.md, twelfth try).
+SEATED = (("the person sits down on a chair", 3.0), ("he waves with his right hand", 3.0))
+GET_UP_WORDINGS = ("he stands up and walks forward", "he stands up and then walks forward",
+                   "he gets up and walks forward", "he stands up from the chair and walks forward",
+                   "stand up and walk forward", "the person rises to his feet and walks straight ahead",
+                   "he stands up from the chair and then walks forward two meters")
 # classify_state names, shortened for the table.
 _STATE_CODE = {state: state.name[:2] for state in BodyState}
 
@@ -80,7 +89,9 @@ def measure_model(model: str, seeds: int) -> dict[str, list]:
             last = motion.joints[motion.spans[-1].start:motion.spans[-1].end]
             states.append(_STATE_CODE[classify_state(last[-8:])])
         rows[name] = states
-    for name, script in DEMOS:
+    scripts = [*DEMOS, *((f"after sitting and a wave, {text!r}: metres walked", (*SEATED, (text, 4.0)))
+                         for text in GET_UP_WORDINGS)]
+    for name, script in scripts:
         texts, seconds = [t for t, _ in script], [d for _, d in script]
         metres = []
         for seed in range(seeds):
@@ -98,7 +109,8 @@ def passes(rows: dict[str, list]) -> dict[str, int]:
     counts.update({text: sum(side == want.name[0] for side in rows[text]) for text, want in KICKS})
     counts.update({name: sum(state == _STATE_CODE[BodyState.STANDING] for state in rows[name])
                    for name, _ in GETTING_UP})
-    counts.update({name: sum(m >= DEMO_WALK_M for m in rows[name]) for name, _ in DEMOS})
+    counts.update({name: sum(m >= DEMO_WALK_M for m in values) for name, values in rows.items()
+                   if name.endswith("metres walked") or name.endswith("metres walked in the last text")})
     return counts
 
 
