@@ -62,6 +62,9 @@ GET_UP_WORDINGS = ("he stands up and walks forward", "he stands up and then walk
                    "he gets up and walks forward", "he stands up from the chair and walks forward",
                    "stand up and walk forward", "the person rises to his feet and walks straight ahead",
                    "he stands up from the chair and then walks forward two meters")
+# (name, script) of every script whose last text should walk at least DEMO_WALK_M.
+WALKING_OFF = (*DEMOS, *((f"after sitting and a wave, {text!r}: metres walked", (*SEATED, (text, 4.0)))
+                         for text in GET_UP_WORDINGS))
 # classify_state names, shortened for the table.
 _STATE_CODE = {state: state.name[:2] for state in BodyState}
 
@@ -89,9 +92,7 @@ def measure_model(model: str, seeds: int) -> dict[str, list]:
             last = motion.joints[motion.spans[-1].start:motion.spans[-1].end]
             states.append(_STATE_CODE[classify_state(last[-8:])])
         rows[name] = states
-    scripts = [*DEMOS, *((f"after sitting and a wave, {text!r}: metres walked", (*SEATED, (text, 4.0)))
-                         for text in GET_UP_WORDINGS)]
-    for name, script in scripts:
+    for name, script in WALKING_OFF:
         texts, seconds = [t for t, _ in script], [d for _, d in script]
         metres = []
         for seed in range(seeds):
@@ -109,8 +110,7 @@ def passes(rows: dict[str, list]) -> dict[str, int]:
     counts.update({text: sum(side == want.name[0] for side in rows[text]) for text, want in KICKS})
     counts.update({name: sum(state == _STATE_CODE[BodyState.STANDING] for state in rows[name])
                    for name, _ in GETTING_UP})
-    counts.update({name: sum(m >= DEMO_WALK_M for m in values) for name, values in rows.items()
-                   if name.endswith("metres walked") or name.endswith("metres walked in the last text")})
+    counts.update({name: sum(m >= DEMO_WALK_M for m in rows[name]) for name, _ in WALKING_OFF})
     return counts
 
 

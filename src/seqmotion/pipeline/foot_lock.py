@@ -4,8 +4,8 @@ The 263-d features end with four foot contacts (left heel, left toe, right heel,
 HumanML3D's velocity-and-height labels, predicted by the network like every other feature). A
 foot whose heel or toe contact is on is *planted*; while planted its horizontal position should
 not change, but generated motion lets it slide. :func:`lock_feet` holds each planted foot where
-it was at the first planted frame, fades the correction out over ``blend`` frames after it
-lifts (eased, :func:`_fade_share`) (or when holding it would pull it more than :data:`MAX_HOLD_M` from where it is
+it was at the first planted frame, eases the correction out over ``blend`` frames after it
+lifts (or when holding it would pull it more than :data:`MAX_HOLD_M` from where it is
 generated), and re-solves the leg with two-bone IK (hip fixed, knee in the plane the generated knee
 chose), so bone lengths stay exactly what they were. Only an upright body's feet are held (a
 seated or crouching figure's feet move with the pose). It only looks back, so a streaming session

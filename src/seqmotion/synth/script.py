@@ -124,9 +124,10 @@ _TURN_FRAMES = (40, 48, 80)  # a turn on the spot takes one to four seconds
 _PRELUDE_FRAMES = (36, 60)  # standing up / sitting down before the requested action
 # Users give "stands up and walks forward" about as long as a walk alone (the demo: 4 s), so
 # a get-up-and-go's action after its prelude is short: 1.5-5 s, most often 2.2 s. Its prelude is
-# the quick rise of someone about to set off (animation.sequence.RISE_TO_GO_SECONDS: 1.5 s at
-# normal tempo), not the 2.2 s rise to stay standing; version 4 budgeted the slow one (1.8-3 s)
-# and left the walk 1.8 s: its 4-second get-up-and-go segments covered a median 1.3 m.
+# the quick rise of someone about to set off (animation.transitions.PRELUDE_BEFORE_TRAVEL_SECONDS:
+# 1.5 s at normal tempo), not the 2.2 s rise to stay standing; version 4 budgeted the slow one
+# (1.8-3 s) and left the walk 1.8 s: its 4-second get-up-and-walk segments covered a median
+# 1.47 m, the rise included.
 _GET_UP_AND_GO_ACTION_FRAMES = (30, 44, 100)
 _GET_UP_AND_GO_PRELUDE_FRAMES = (28, 36)
 

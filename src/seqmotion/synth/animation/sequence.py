@@ -34,10 +34,6 @@ from seqmotion.synth.animation.track import Cue, SegmentTrack, rotate_xz, split
 
 PERFORMERS = {**gait.PERFORMERS, **actions.PERFORMERS, **transitions.PERFORMERS}
 _MIN_ACTION_FRAMES = 16  # what is left for the action after a prelude
-# Seconds of a stand-up before travelling ("stands up and walks forward"): someone about to set
-# off rises quicker than someone who stays (transitions.PRELUDE_SECONDS["stand_up"], 2.2 s),
-# leaning into the first step. Version 4 rose in 2.2 s before a walk, too.
-RISE_TO_GO_SECONDS = 1.5
 
 
 def _check(labels: Sequence[SegmentLabel]) -> None:
@@ -98,8 +94,8 @@ class _Walker:
 def _prelude_frames(label: SegmentLabel, style: Style) -> int:
     """Frames given to a label's prelude: its natural duration, leaving the action some frames."""
     seconds = transitions.PRELUDE_SECONDS[label.prelude]
-    if label.prelude == "stand_up" and label.spec.moves_root:
-        seconds = RISE_TO_GO_SECONDS
+    if label.spec.moves_root:
+        seconds = transitions.PRELUDE_BEFORE_TRAVEL_SECONDS.get(label.prelude, seconds)
     wanted = round(seconds * FPS / style.tempo)
     return int(np.clip(wanted, 12, max(12, label.duration - _MIN_ACTION_FRAMES)))
 

@@ -229,3 +229,7 @@ PERFORMERS = {
 # Seconds a transition takes at normal tempo when it is performed as a prelude.
 PRELUDE_SECONDS = {"sit_down": 2.3, "stand_up": 2.2, "kneel_down": 2.8, "crouch_down": 1.6, "lie_down": 3.4,
                    "get_up_from_floor": 3.0}
+# The same before an action that travels ("stands up and walks forward"): someone about to set
+# off rises quicker than someone who stays, leaning into the first step (corpus version 4 rose
+# in 2.2 s there too, and left a 4 s "stands up and walks forward" 1.8 s to walk).
+PRELUDE_BEFORE_TRAVEL_SECONDS = {"stand_up": 1.5}
