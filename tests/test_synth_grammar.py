@@ -307,7 +307,7 @@ def test_repetition_counts_agree_with_the_label(spec: Family) -> None:
     # These families word no distance, angle or duration, so every number is the count.
     rng = np.random.default_rng(7)
     counted = 0
-    for _ in range(150):
+    for _ in range(300):
         label = random_label(rng, spec)
         description = grammar.describe(label, None, rng, "test")
         text, n = description.text, label.repetitions
@@ -319,7 +319,7 @@ def test_repetition_counts_agree_with_the_label(spec: Family) -> None:
                  "repeatedly": n >= 3}
         for word in set(words_of(text)) & set(vague):
             assert vague[word], text
-    assert counted > 30
+    assert counted > 60  # the count is worded in about a third of the texts
 
 
 _STATE_CUES = {
@@ -384,8 +384,11 @@ def test_the_prelude_is_worded_before_the_action() -> None:
                          distance_m=3.0, prelude="stand_up")
     texts = [d.text for d in describe_many(label, n=200)]
     named = sum(bool(re.search(r"(chair|seat|sitting|seated)", t)) for t in texts)
-    # ... and plain "stands up and walks forward", the README demo's last text.
-    assert 0.5 * len(texts) < named < len(texts)
+    # ... and, more often since version 6, plain "stands up and walks forward", the README
+    # demo's last text (the chair named in 2 of 3 preludes before).
+    assert 0.2 * len(texts) < named < 0.5 * len(texts)
+    assert sum(bool(re.search(r"stands up (and |and then )walks (forward|ahead|straight ahead)", t))
+               for t in texts) >= 5
 
 
 # ---------------------------------------------------------------------------------------------

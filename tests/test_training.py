@@ -764,9 +764,9 @@ def test_cli_errors_are_one_line_exit_2(small_data: Path, corpus: Path, tmp_path
     code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g5"),
                             "--final-stage-sub-epochs", "10"], capsys)
     assert_one_line_error(code, err, "--final-stage-sub-epochs only applies to the generator stage")
-    code, _, err = run_cli([*base, "--data", str(small_data), "--out", str(tmp_path / "g5b"),
-                            "--init-from", "default"], capsys)
-    assert_one_line_error(code, err, "--init-from only applies to the generator stage")
+    code, _, err = run_cli(["train", "length", "--data", str(small_data), "--preset", "tiny",
+                            "--out", str(tmp_path / "g5b"), "--init-from", "default"], capsys)
+    assert_one_line_error(code, err, "--init-from only applies to the autoencoder and generator stages")
     code, _, err = run_cli(["train", "generator", "--data", str(small_data), "--preset", "tiny",
                             "--out", str(tmp_path / "g5c"), "--init-from", str(tmp_path / "nowhere")], capsys)
     assert_one_line_error(code, err, "model folder not found")
@@ -1253,6 +1253,49 @@ def test_fine_tuning_starts_from_the_model_its_autoencoder_and_the_full_length_s
     with pytest.raises(CheckpointError, match=r"generator\.safetensors missing"):
         train_generator(small_data, tmp_path / "third", TINY, train, text_features=fake_cache(TINY))
     assert not (tmp_path / "third").exists()  # a refused run leaves nothing behind
+
+
+def test_fine_tuning_onto_a_new_corpus_carries_the_autoencoder_then_the_generator_over(
+        small_data: Path, trained_generator: Path, tmp_path: Path) -> None:
+    from seqmotion.errors import CheckpointError
+
+    source = fresh_folder(trained_generator, tmp_path / "source")
+    new_corpus = make_sequential_dataset(tmp_path / "new_corpus", num_sequences=20, seed=3)
+    run = tmp_path / "fine_tuned"
+    ae_config = dataclasses.replace(train_preset("autoencoder", "tiny"), max_steps=2, init_from=str(source))
+    train_autoencoder(new_corpus, run, TINY, ae_config)
+    # The codes keep their meaning only under the source's normaliser, not the new corpus's.
+    assert (run / "normalizer.safetensors").read_bytes() == (source / "normalizer.safetensors").read_bytes()
+    # It starts from the autoencoder the source generates with: its generator's copy.
+    started = {k.removeprefix("autoencoder."): v for k, v in load_weights(source / "generator.safetensors").items()
+               if k.startswith("autoencoder.")}
+    tuned_ae = load_weights(run / "autoencoder.safetensors")
+    assert started.keys() == tuned_ae.keys()
+    fresh_ae = MotionAutoencoder(TINY).state_dict()
+    moved = sum(float((tuned_ae[k] - started[k]).norm()) for k in started)
+    apart = sum(float((fresh_ae[k] - started[k]).norm()) for k in started)
+    assert 0 < moved < 0.1 * apart  # a few steps from the source's weights, far from a fresh start
+
+    # The generator then starts from the source's generator but keeps the folder's autoencoder.
+    train = tiny_generator_config(epochs=None, max_steps=1, lr=1e-9, init_from=str(source))
+    train_generator(new_corpus, run, TINY, train, text_features=fake_cache(TINY))
+    generator = load_weights(run / "generator.safetensors")
+    for name, value in tuned_ae.items():
+        assert torch.allclose(generator[f"autoencoder.{name}"], value, atol=1e-6), name
+    source_generator = load_weights(source / "generator.safetensors")
+    vae = [k for k in source_generator if k.startswith("vae.") and source_generator[k].is_floating_point()]
+    assert all(torch.allclose(generator[k], source_generator[k], atol=1e-5) for k in vae)
+
+    # An autoencoder fine-tuned from another model is still refused.
+    other_source = fresh_folder(trained_generator, tmp_path / "other_source")
+    with pytest.raises(CheckpointError, match="differs from"):
+        train_generator(new_corpus, run, TINY, dataclasses.replace(train, init_from=str(other_source)),
+                        text_features=fake_cache(TINY))
+    # And an autoencoder fine-tune refuses a folder holding another normaliser.
+    plain = tmp_path / "plain"
+    train_autoencoder(new_corpus, plain, TINY, dataclasses.replace(ae_config, init_from=None))
+    with pytest.raises(CheckpointError, match="differs from"):
+        train_autoencoder(new_corpus, plain, TINY, ae_config)
 
 
 def test_resuming_on_other_data_is_refused(small_data: Path, tmp_path: Path) -> None:

@@ -144,9 +144,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                 "sub-epochs N, N+1, ... instead of the last weights (stochastic weight "
                                 "averaging; docs/training.md)")
     extension.add_argument("--init-from", default=None, metavar="MODEL",
-                           help="generator: fine-tune this trained model ('default' or a folder): start from its "
-                                "generator, autoencoder and normaliser, at the full-length curriculum stage "
-                                "(docs/training.md, eleventh try)")
+                           help="fine-tune this trained model ('default' or a folder). generator: start from "
+                                "its generator, autoencoder and normaliser, at the full-length curriculum stage "
+                                "(docs/training.md, eleventh try); a folder whose autoencoder was fine-tuned from "
+                                "the same model keeps that autoencoder. autoencoder: start from its autoencoder "
+                                "and normaliser, so its generator can follow onto a new corpus (thirteenth try)")
     extension.add_argument("--curriculum-patience", type=positive_int, default=None, metavar="N",
                            help="generator: a curriculum stage ends after N sub-epochs in a row without a new "
                                 "validation minimum (default 3, ST2M's); N at least the stage's cap turns the "
@@ -270,8 +272,6 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
             ("--final-stage-sub-epochs", "generator", "final_stage_sub_epochs", args.final_stage_sub_epochs),
             ("--final-stage-average-from", "generator", "final_stage_average_from", args.final_stage_average_from),
             ("--max-sub-epochs", "generator", "max_sub_epochs", args.max_sub_epochs),
-            ("--init-from", "generator", "init_from",
-             None if args.init_from is None else str(resolve_model_dir(args.init_from).resolve())),
             ("--lambda-velocity", "decoder", "lambda_velocity", args.lambda_velocity),
             ("--generated-weight", "decoder", "generated_weight", args.generated_weight),
             ("--decoder-root-path", "decoder", "lambda_root_path", args.decoder_root_path),
@@ -282,6 +282,10 @@ def build_train_config(args: argparse.Namespace) -> StageTrainConfig:
             if args.stage != stage:
                 raise InputError(f"{flag} only applies to the {stage} stage")
             changes[field] = value
+    if args.init_from is not None:
+        if args.stage not in ("autoencoder", "generator"):
+            raise InputError("--init-from only applies to the autoencoder and generator stages")
+        changes["init_from"] = str(resolve_model_dir(args.init_from).resolve())
     return dataclasses.replace(config, **changes)
 
 

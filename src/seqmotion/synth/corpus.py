@@ -96,7 +96,7 @@ from seqmotion.synth.script import DEFAULT_SCRIPT, ScriptConfig, sample_num_segm
 log = logging.getLogger(__name__)
 
 # Bump whenever the same seed and preset would give different files.
-GENERATOR_VERSION = "5"
+GENERATOR_VERSION = "6"
 GENERATION_LOG_FILE = "generation.json"
 
 SPLITS = ("train", "val", "test")

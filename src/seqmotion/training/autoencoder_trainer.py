@@ -10,6 +10,7 @@ config's ``lambda_root_path`` or the stage's own ``lambda_root_path`` is set, fr
 
 from __future__ import annotations
 
+import filecmp
 import logging
 import os
 import time
@@ -28,17 +29,17 @@ from seqmotion.data.folders import (
     training_normalizer,
 )
 from seqmotion.data.sequential import corpus_identity
-from seqmotion.errors import DataFormatError
+from seqmotion.errors import CheckpointError, DataFormatError
 from seqmotion.fileio import check_output_location
 from seqmotion.model import AutoencoderLosses, ModelConfig, MotionAutoencoder, autoencoder_loss
-from seqmotion.modelio.checkpoint import save_weights
-from seqmotion.modelio.pretrained import AUTOENCODER_FILE
+from seqmotion.modelio.checkpoint import load_weights, save_weights
+from seqmotion.modelio.pretrained import AUTOENCODER_FILE, GENERATOR_FILE, NORMALIZER_FILE
 from seqmotion.representation import Normalizer
 from seqmotion.training.config import AutoencoderTrainConfig
 from seqmotion.training.datasets import MotionStore, MotionWindowDataset, collate_windows
 from seqmotion.training.distributed import Runtime, single_process_runtime
 from seqmotion.training.loop import EpochStage, run_epoch_stage
-from seqmotion.training.run_folder import StageResult, folder_normalizer, prepare_model_folder
+from seqmotion.training.run_folder import StageResult, copy_from_source, folder_normalizer, prepare_model_folder
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +57,12 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     for split in ("train", "val"):
         check_split(data_root, split)
     extra = check_extra_data(extra_data)
+    source = None if train_config.init_from is None else Path(train_config.init_from)
+    if source is not None:  # before the folder is touched: a refused run leaves nothing behind
+        _check_source(source, run)
     prepare_model_folder(run, model_config, runtime)
+    if source is not None:  # the source's codes mean something only under its normaliser
+        copy_from_source(source, run, (NORMALIZER_FILE,), runtime)
     normalizer = folder_normalizer(run, lambda: training_normalizer(data_root), runtime)
     train_set = _windows(data_root, "train", data_format, normalizer, train_config.window, extra)
     val_set = _windows(data_root, "val", data_format, normalizer, train_config.window, extra)
@@ -67,7 +73,14 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
                  "extra_data": [str(e.resolve()) for e in extra]}
 
     torch.manual_seed(train_config.seed)
-    model = MotionAutoencoder(model_config).to(runtime.device)
+    model = MotionAutoencoder(model_config)
+    if source is not None:  # a resumed run's own weights replace these
+        try:
+            model.load_state_dict(_source_autoencoder(source))
+        except RuntimeError as exc:
+            raise CheckpointError(f"the autoencoder of {source} does not fit this model config "
+                                  "(--init-from needs the same preset)") from exc
+    model.to(runtime.device)
     optimizer = torch.optim.Adam(model.parameters(), lr=train_config.lr)
     device = runtime.device
 
@@ -104,6 +117,29 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
                       before_step=schedule)
     return run_epoch_stage(spec, train_config, runtime, run, resume=resume, tensorboard=tensorboard, command=command,
                            started=started)
+
+
+def _source_autoencoder(source: Path) -> dict[str, torch.Tensor]:
+    """The autoencoder ``source`` generates with: its generator's copy (whose decoder the generator
+    stage fine-tuned; the encoder is the same), else the autoencoder stage's own weights."""
+    if (source / GENERATOR_FILE).is_file():
+        prefix = "autoencoder."
+        weights = {k[len(prefix):]: v for k, v in load_weights(source / GENERATOR_FILE).items() if k.startswith(prefix)}
+        if weights:
+            return weights
+    return load_weights(source / AUTOENCODER_FILE)
+
+
+def _check_source(source: Path, run: Path) -> None:
+    """Refuse a source without an autoencoder and normaliser, or a ``run`` holding another normaliser."""
+    missing = [name for name in (AUTOENCODER_FILE, NORMALIZER_FILE) if not (source / name).is_file()]
+    if missing:
+        raise CheckpointError(f"--init-from {source}: {', '.join(missing)} missing (a trained model folder is "
+                              "needed)")
+    if (run / NORMALIZER_FILE).is_file() and not filecmp.cmp(source / NORMALIZER_FILE, run / NORMALIZER_FILE,
+                                                             shallow=False):
+        raise CheckpointError(f"{run / NORMALIZER_FILE} differs from {source / NORMALIZER_FILE}: fine-tune into an "
+                              "empty folder or one made by an earlier --init-from of the same model")
 
 
 def _windows(root: str | os.PathLike[str], split: str, data_format: DataFormat, normalizer: Normalizer,

@@ -103,7 +103,7 @@ class AutoencoderTrainConfig(StageTrainConfig):
     config_label = "autoencoder training config"
     # Added after version 1 was released; these values reproduce the runs written before.
     added_field_defaults = MappingProxyType({"lambda_root_path": None, "root_path_from_step": 0,
-                                             "root_path_lr": None})
+                                             "root_path_lr": None, "init_from": None})
 
     window: int = 24
     # The root path term's weight in this stage (None: the model config's ``lambda_root_path``),
@@ -116,6 +116,10 @@ class AutoencoderTrainConfig(StageTrainConfig):
     lambda_root_path: float | None = None
     root_path_from_step: int = 0
     root_path_lr: float | None = None
+    # A trained model folder whose autoencoder and normaliser this stage starts from (None: from
+    # scratch). Fine-tuned on a new corpus, the codes keep their meaning, so that model's
+    # generator can then be fine-tuned on top of it (``GeneratorTrainConfig.init_from``).
+    init_from: str | None = None
 
     def validate(self) -> None:
         super().validate()

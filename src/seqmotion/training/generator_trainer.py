@@ -31,7 +31,6 @@ import filecmp
 import logging
 import math
 import os
-import shutil
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -52,7 +51,7 @@ from seqmotion.data.folders import (
 )
 from seqmotion.data.sequential import corpus_identity
 from seqmotion.errors import CheckpointError, DataFormatError, InputError
-from seqmotion.fileio import atomic_path, check_output_location
+from seqmotion.fileio import check_output_location
 from seqmotion.model import (
     START_TEXT,
     FrozenTextFeatureCache,
@@ -60,7 +59,7 @@ from seqmotion.model import (
     SequentialMotionGenerator,
     join_texts,
 )
-from seqmotion.modelio.checkpoint import load_weights, save_weights
+from seqmotion.modelio.checkpoint import load_json, load_weights, save_weights
 from seqmotion.modelio.pretrained import AUTOENCODER_FILE, DECODER_FILE, GENERATOR_FILE, NORMALIZER_FILE
 from seqmotion.representation import Normalizer
 from seqmotion.training.config import CurriculumConfig, GeneratorTrainConfig, curriculum_config
@@ -71,14 +70,16 @@ from seqmotion.training.datasets import (
     collate_pairs,
     collate_single_as_pairs,
 )
-from seqmotion.training.distributed import Runtime, all_reduce_mean, barrier, single_process_runtime
+from seqmotion.training.distributed import Runtime, all_reduce_mean, single_process_runtime
 from seqmotion.training.loop import TrainingLoop
 from seqmotion.training.run_folder import (
     StageResult,
+    copy_from_source,
     folder_normalizer,
     prepare_model_folder,
     prepare_text_features,
     reset_stage_files,
+    stage_record_path,
     write_stage_record,
 )
 
@@ -237,8 +238,9 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
             f"--out {run} ...)"
         )
     prepare_model_folder(run, model_config, runtime, stage="generator")
+    own_autoencoder = source is not None and _autoencoder_fine_tuned_from(run, source)
     if source is not None:  # before the folder's normaliser is read
-        _take_over_autoencoder(source, run, runtime)
+        copy_from_source(source, run, _FINE_TUNE_SHARED, runtime)
     if (run / DECODER_FILE).is_file() and runtime.is_main:
         log.warning("%s holds a decoder refined from an earlier generator; once this stage writes a new "
                     "generator, run `seqmotion train decoder --no-resume --out %s ...` again (the pipeline "
@@ -264,6 +266,9 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
         except RuntimeError as exc:
             raise CheckpointError(f"the generator of {train_config.init_from} does not fit this model config "
                                   "(--init-from needs the same preset and mode)") from exc
+        if own_autoencoder:  # the folder's autoencoder, fine-tuned from the source's on new data, replaces it
+            model.autoencoder.load_state_dict(_autoencoder_weights(ae_path))
+            log.info("fine-tuning %s's generator over this folder's autoencoder (fine-tuned from %s's)", source, source)
     model.to(runtime.device)
     model.set_feature_normalizer(normalizer)
     optimizer = torch.optim.Adam(model.parameter_groups(train_config.lr, train_config.decoder_lr_scale))
@@ -439,19 +444,20 @@ def _check_fine_tune_source(source: Path, run: Path) -> None:
                               "needed)")
     for name in _FINE_TUNE_SHARED:
         target = run / name
+        if name == AUTOENCODER_FILE and _autoencoder_fine_tuned_from(run, source):
+            continue
         if target.is_file() and not filecmp.cmp(source / name, target, shallow=False):
             raise CheckpointError(f"{target} differs from {source / name}: fine-tune into an empty folder or one "
                                   "made by an earlier --init-from of the same model")
 
 
-def _take_over_autoencoder(source: Path, run: Path, runtime: Runtime) -> None:
-    """Copy the source's autoencoder and normaliser into ``run`` (those already there are the same)."""
-    if runtime.is_main:
-        for name in _FINE_TUNE_SHARED:
-            if not (run / name).is_file():
-                with atomic_path(run / name) as partial:  # a killed copy leaves no half file
-                    shutil.copyfile(source / name, partial)
-    barrier(runtime)
+def _autoencoder_fine_tuned_from(run: Path, source: Path) -> bool:
+    """Whether ``run``'s autoencoder was trained with ``--init-from`` ``source`` (its stage record says so)."""
+    record_path = stage_record_path(run, "autoencoder")
+    if not (run / AUTOENCODER_FILE).is_file() or not record_path.is_file():
+        return False
+    init_from = load_json(record_path).get("train_config", {}).get("init_from")
+    return init_from is not None and Path(init_from).resolve() == source.resolve()
 
 
 def _autoencoder_weights(path: Path) -> dict[str, torch.Tensor]:

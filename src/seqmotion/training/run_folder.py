@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import shlex
+import shutil
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,7 @@ from torch import nn
 
 from seqmotion import __version__
 from seqmotion.errors import CheckpointError, InputError
+from seqmotion.fileio import atomic_path
 from seqmotion.model.config import AUTOENCODER_FIELDS, ModelConfig
 from seqmotion.model.text_cache import FrozenTextFeatureCache, build_text_feature_cache
 from seqmotion.modelio.checkpoint import load_json, save_json
@@ -132,6 +134,16 @@ def folder_normalizer(run_dir: Path, data_normalizer: Callable[[], Normalizer], 
         save_normalizer(run_dir, normalizer)
     barrier(runtime)
     return normalizer
+
+
+def copy_from_source(source: Path, run_dir: Path, names: Sequence[str], runtime: Runtime) -> None:
+    """Copy the files ``names`` of a model being fine-tuned into ``run_dir`` (those already there are kept)."""
+    if runtime.is_main:
+        for name in names:
+            if not (run_dir / name).is_file():
+                with atomic_path(run_dir / name) as partial:  # a killed copy leaves no half file
+                    shutil.copyfile(source / name, partial)
+    barrier(runtime)
 
 
 def reset_stage_files(run_dir: Path, stage: str, runtime: Runtime) -> None:

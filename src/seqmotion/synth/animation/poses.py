@@ -87,7 +87,9 @@ def arm_of(angles: np.ndarray, side: int) -> np.ndarray:
 
 
 def hanging_arm(style: Style, state: BodyState = BodyState.STANDING) -> np.ndarray:
-    return arm(6.0, 0.0, 0.0, style.elbow_rest_deg)
+    # Real arms hang a little out and forward: the elbows 6 cm outside the shoulder and the
+    # hands 4 cm in front of version 5's, which hung its arms straight down at the side (6 degrees).
+    return arm(13.0, 25.0, 0.0, style.elbow_rest_deg)
 
 
 def spine_bend(forward_deg: float, side_deg: float = 0.0, twist_deg: float = 0.0) -> np.ndarray:
@@ -129,15 +131,15 @@ def standing_height(style: Style) -> float:
     bend = np.radians(style.knee_bend_deg)
     leg = np.sqrt(rig.THIGH**2 + rig.SHIN**2 + 2.0 * rig.THIGH * rig.SHIN * np.cos(bend))
     lateral = style.stance_width - np.abs(rig.HIP_OFFSETS[:, 0])
-    vertical = np.sqrt(leg**2 - lateral**2)
+    vertical = np.sqrt(leg**2 - lateral**2 - style.feet_back_m**2)
     return float(np.min(rig.ANKLE_CLEARANCE + vertical - rig.HIP_OFFSETS[:, 1]))
 
 
 def _standing(style: Style) -> Stance:
     yaw = radians(style.toe_out_deg, -style.toe_out_deg)
     pitch = np.zeros(2)
-    ankles = np.array([[style.stance_width, rig.ANKLE_CLEARANCE, 0.0],
-                       [-style.stance_width, rig.ANKLE_CLEARANCE, 0.0]])
+    ankles = np.array([[style.stance_width, rig.ANKLE_CLEARANCE, -style.feet_back_m],
+                       [-style.stance_width, rig.ANKLE_CLEARANCE, -style.feet_back_m]])
     return Stance(BodyState.STANDING, _upright_angles(style), standing_height(style),
                   _toes_for_ankles(ankles, yaw, pitch), yaw, pitch)
 

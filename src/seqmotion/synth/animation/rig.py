@@ -88,8 +88,10 @@ def _bind_directions() -> np.ndarray:
         HEAD: (0.0, 0.85, 0.5),
         L_COLLAR: (0.33, 0.94, 0.05),
         R_COLLAR: (-0.33, 0.94, 0.05),
-        L_SHOULDER: (0.97, 0.0, 0.0),
-        R_SHOULDER: (-0.97, 0.0, 0.0),
+        # The shoulder joints sit back and a little below the collar bone's root, as in real
+        # standing (Bandai: 3 cm further back and 2 cm lower than version 5's straight-out bone).
+        L_SHOULDER: (0.96, -0.07, -0.25),
+        R_SHOULDER: (-0.96, -0.07, -0.25),
     }
     for joint, direction in anatomical.items():
         directions[joint] = _unit(direction)

@@ -34,6 +34,7 @@ class Style:
     weight_shift_m: float = 0.02  # size of the slow sideways / fore-aft drift of the pelvis when upright
     left_foot_first: bool = True  # which foot starts a gait
     reaction_frames: int = 3  # delay before an action starts
+    feet_back_m: float = 0.05  # ankles behind the pelvis when standing (weight over the forefoot)
 
 
 def sample_style(rng: np.random.Generator) -> Style:
@@ -46,14 +47,17 @@ def sample_style(rng: np.random.Generator) -> Style:
         lean_deg=float(rng.uniform(-1.0, 5.0)),
         stance_width=float(rng.uniform(0.095, 0.13)),
         toe_out_deg=float(rng.uniform(2.0, 12.0)),
-        knee_bend_deg=float(rng.uniform(3.0, 9.0)),
-        elbow_rest_deg=float(rng.uniform(6.0, 20.0)),
+        knee_bend_deg=float(rng.uniform(6.0, 16.0)),  # version 5: 3-9; real knees stand 6 cm in front of the hips
+        elbow_rest_deg=float(rng.uniform(12.0, 30.0)),  # version 5: 6-20; real hands hang 4 cm further forward
         head_pitch_deg=float(rng.uniform(-5.0, 8.0)),
         noise_deg=float(rng.uniform(0.8, 2.2)),
         noise_seed=int(rng.integers(0, 2**31 - 1)),
         weight_shift_m=float(rng.uniform(0.012, 0.035)),
         left_foot_first=bool(rng.integers(0, 2)),
         reaction_frames=int(rng.integers(1, 6)),
+        # Drawn last so that the draws above keep their values. Real standing: the ankles 7 cm
+        # behind the pelvis (Bandai clips), 4 cm in SMPL's template; version 5 had them under it.
+        feet_back_m=float(rng.uniform(0.03, 0.08)),
     )
 
 

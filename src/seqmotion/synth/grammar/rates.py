@@ -34,6 +34,7 @@ class MentionRates:
     indefinite_subject: float = 0.1  # "someone"
     subject_adjective: float = 0.25  # "a tall woman"
     manner: float = 0.1  # "gracefully", "stiffly": how, not how fast
+    bare_prelude: float = 0.5  # "stands up and walks" without "from the chair" (version 6)
 
 
 RATES = MentionRates()

@@ -345,6 +345,11 @@ def _slot_posture(ctx: Context, _arg: str | None) -> list[Piece]:
 
 def _slot_from_state(ctx: Context, _arg: str | None) -> list[Piece]:
     """{from_state}: where getting up starts ("from the chair", "from his knees")."""
+    # Before an action ("stands up and walks forward") users rarely say where they get up from:
+    # version 5 named it in 2 of 3 preludes, and the bare wording (the README demo's) was left
+    # with 9 of 527 training texts that stand up to travel.
+    if ctx.quiet and ctx.rng.random() < RATES.bare_prelude:
+        return []
     return say_one_of(ctx, lx.FROM_STATE[ctx.state])
 
 
