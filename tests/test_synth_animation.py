@@ -146,6 +146,37 @@ def test_seated_and_standing_waves_differ_in_pelvis_height() -> None:
     assert np.median(standing) - np.median(seated) > 0.3
 
 
+def test_standing_has_the_real_posture_feet_behind_the_pelvis_and_hands_in_front() -> None:
+    # Version 6, from the Bandai clips' mean standing pose: the ankles 7 cm behind the pelvis,
+    # the shoulders 5 cm behind it, the wrists 5 cm in front (body frame). Version 5 stood on
+    # feet under the pelvis with the hands at the shoulders' depth.
+    for seed in range(6):
+        style = sample_style(np.random.default_rng(seed))
+        first = animate(label("idle", duration=40), style=style).joints[0]
+        right = first[J["left_hip"]] - first[J["right_hip"]]
+        forward = np.cross(right / np.linalg.norm(right), [0.0, 1.0, 0.0])
+        forward = -forward if forward @ (first[J["left_foot"]] - first[J["left_ankle"]]) < 0 else forward
+        depth = {name: float((first[J[name]] - first[0]) @ forward) for name in
+                 ("left_ankle", "right_ankle", "left_shoulder", "right_shoulder", "left_wrist", "right_wrist")}
+        assert -0.1 < depth["left_ankle"] < -0.02 and -0.1 < depth["right_ankle"] < -0.02, depth
+        assert depth["left_shoulder"] < -0.02 and depth["right_shoulder"] < -0.02, depth
+        assert depth["left_wrist"] > depth["left_shoulder"] + 0.03, depth
+        assert depth["right_wrist"] > depth["right_shoulder"] + 0.03, depth
+
+
+def test_feet_resting_behind_the_pelvis_do_not_flatten_the_walk() -> None:
+    # Steps land under the pelvis, not at the standing rest position behind it: stepping there,
+    # the pelvis never rose over the supporting foot and the bob halved (version 6's draft).
+    from seqmotion.evaluation.realism import gait_statistics
+
+    walk = label("walk", duration=100, direction=Direction.FORWARD, distance_m=4.0, speed=Speed.NORMAL)
+    bob = {}
+    for back in (0.0, 0.08):
+        style = dataclasses.replace(STYLE, feet_back_m=back)
+        bob[back] = gait_statistics(animate(walk, style=style).joints)["bob_cm"]
+    assert bob[0.08] > 0.85 * bob[0.0], bob
+
+
 def test_seated_thighs_are_horizontal_and_feet_on_the_floor() -> None:
     joints = animate(label("idle", BodyState.SITTING)).joints
     hips, knees = joints[:, [1, 2], 1], joints[:, [4, 5], 1]

@@ -268,7 +268,8 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
                                   "(--init-from needs the same preset and mode)") from exc
         if own_autoencoder:  # the folder's autoencoder, fine-tuned from the source's on new data, replaces it
             model.autoencoder.load_state_dict(_autoencoder_weights(ae_path))
-            log.info("fine-tuning %s's generator over this folder's autoencoder (fine-tuned from %s's)", source, source)
+            log.info("fine-tuning the generator of %s over this folder's autoencoder, itself fine-tuned from that "
+                     "model's", source)
     model.to(runtime.device)
     model.set_feature_normalizer(normalizer)
     optimizer = torch.optim.Adam(model.parameter_groups(train_config.lr, train_config.decoder_lr_scale))

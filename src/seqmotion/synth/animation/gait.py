@@ -209,6 +209,11 @@ def walk_on_path(cue: Cue, gait: Gait, path: Path, start: float, end: float, ste
     foot_yaw = np.empty((n, 2))
     foot_pitch = np.empty((n, 2))
     initial, initial_yaw = _home_toes(stance, path, np.zeros(1))
+    # Standing, the feet rest behind the pelvis (``Style.feet_back_m``); walking, the pelvis
+    # passes over the supporting foot. Steps aim under the pelvis, except each foot's last one,
+    # which returns to the rest position. (Version 6's first draft stepped at the rest
+    # position too: the pelvis never rose over the foot, and the bob halved, 3.3 -> 1.7 cm.)
+    striding = dataclasses.replace(stance, toes=stance.toes + np.array([0.0, 0.0, cue.style.feet_back_m]))
     for foot in (0, 1):
         mine = np.flatnonzero(foot_of_step == foot)
         own_lifts, own_lands = lifts[mine], lands[mine]
@@ -216,7 +221,9 @@ def walk_on_path(cue: Cue, gait: Gait, path: Path, start: float, end: float, ste
         # starts (the last one of each foot at the final rest position).
         next_lifts = np.append(own_lifts[1:], np.inf)
         mid_stance = np.where(np.isfinite(next_lifts), own_lands + gait.plant_at * (next_lifts - own_lands), n - 1.0)
-        targets, target_yaw = _home_toes(stance, path, np.clip(mid_stance, 0.0, n - 1.0))
+        at = np.clip(mid_stance, 0.0, n - 1.0)
+        targets, target_yaw = _home_toes(striding, path, at)
+        targets[-1:] = _home_toes(stance, path, at[-1:])[0]
         plants = np.concatenate((initial[:, foot], targets[:, foot]))
         plant_yaw = np.concatenate((initial_yaw[:, foot], target_yaw[:, foot]))
         toes[:, foot], foot_yaw[:, foot], foot_pitch[:, foot] = _foot_track(
