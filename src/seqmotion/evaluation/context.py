@@ -12,7 +12,7 @@ text (the paper's motivating case):
   opposite of the previous text's. The acting wrist (or ankle, for leg actions) is the one that
   moves more relative to the body; for one-legged stances and hops, whose side names the leg
   the body stands on, it is the lower foot; for raised arms, which are held up, the wrist
-  higher above its shoulder.
+  higher above its shoulder; for kneeling, the knee lower over the segment's last quarter.
 
 The same checks run on the real motions first; their accuracy there says how much to trust
 the checker (it should be near 1).
@@ -86,6 +86,13 @@ def limb_activity(joints: np.ndarray, limb: str = "wrist") -> tuple[float, float
 
 def acting_side(joints: np.ndarray, family: str) -> Side:
     """Which side performs ``family`` in this segment (see the module docstring)."""
+    if family == "kneel_down":
+        # The knee that ends on the floor. Which ankle travels more (the test below) reads the
+        # front foot's step as the acting leg once the feet rest behind the pelvis (corpus
+        # version 6: 0 of its kneel_down segments read right).
+        tail = joints[-max(len(joints) // 4, 1):]
+        left, right = (float(tail[:, _J[f"{side}_knee"], 1].mean()) for side in ("left", "right"))
+        return Side.LEFT if left < right else Side.RIGHT
     if family in SUPPORTING_LEG_FAMILIES:
         left = joints[:, _J["left_ankle"], 1].mean()
         right = joints[:, _J["right_ankle"], 1].mean()
