@@ -39,7 +39,7 @@ def test_demo_writes_the_continuous_motion(tmp_path, monkeypatch):
 
 
 @pytest.mark.xfail(strict=True, reason="at the demo's seed the shipped model walks, sits, waves right then left "
-                   "while seated and stands up, but then walks 0.32 m, not 1.5 (docs/training.md, twelfth "
+                   "while seated and stands up, but then walks 0.42 m, not 1.5 (docs/training.md, thirteenth "
                    "try); strict, so a model that passes turns this into a failure to remove the mark")
 def test_demo_does_what_its_texts_say():
     """At the demo's seed the shipped model walks, sits, waves right then left while seated, stands and walks."""
