@@ -1286,6 +1286,15 @@ def test_fine_tuning_onto_a_new_corpus_carries_the_autoencoder_then_the_generato
     vae = [k for k in source_generator if k.startswith("vae.") and source_generator[k].is_floating_point()]
     assert all(torch.allclose(generator[k], source_generator[k], atol=1e-5) for k in vae)
 
+    # A fine-tune that has not finished (killed: its record has no result) is refused.
+    record_path = run / "train_autoencoder.json"
+    record = json.loads(record_path.read_text())
+    unfinished = {k: v for k, v in record.items() if k not in ("steps", "stop_reason", "final_metrics")}
+    record_path.write_text(json.dumps(unfinished))
+    with pytest.raises(CheckpointError, match="has not finished"):
+        train_generator(new_corpus, run, TINY, train, text_features=fake_cache(TINY))
+    record_path.write_text(json.dumps(record))
+
     # An autoencoder fine-tuned from another model is still refused.
     other_source = fresh_folder(trained_generator, tmp_path / "other_source")
     with pytest.raises(CheckpointError, match="differs from"):

@@ -453,12 +453,21 @@ def _check_fine_tune_source(source: Path, run: Path) -> None:
 
 
 def _autoencoder_fine_tuned_from(run: Path, source: Path) -> bool:
-    """Whether ``run``'s autoencoder was trained with ``--init-from`` ``source`` (its stage record says so)."""
+    """Whether ``run``'s autoencoder was trained with ``--init-from`` ``source`` (its stage record says so).
+
+    Raises if that fine-tune has not finished: its checkpoint is a half-trained autoencoder.
+    """
     record_path = stage_record_path(run, "autoencoder")
     if not (run / AUTOENCODER_FILE).is_file() or not record_path.is_file():
         return False
-    init_from = load_json(record_path).get("train_config", {}).get("init_from")
-    return init_from is not None and Path(init_from).resolve() == source.resolve()
+    record = load_json(record_path)
+    init_from = record.get("train_config", {}).get("init_from")
+    if init_from is None or Path(init_from).resolve() != source.resolve():
+        return False
+    if "stop_reason" not in record:
+        raise CheckpointError(f"the autoencoder in {run} is being fine-tuned from {source} and has not finished: "
+                              "run the same `seqmotion train autoencoder ... --init-from` command again to resume it")
+    return True
 
 
 def _autoencoder_weights(path: Path) -> dict[str, torch.Tensor]:
