@@ -43,6 +43,10 @@ SITTING_MIN_FEET_OFFSET = 0.26
 LEG_FAMILIES = frozenset({"kick", "stomp", "lunge", "knee_raise", "leg_swing_seated", "hop", "stand_on_one_leg",
                           "kneel_down"})
 SUPPORTING_LEG_FAMILIES = frozenset({"hop", "stand_on_one_leg"})
+# Families whose side names the knee that goes to the floor. Which ankle travels more reads the
+# front foot's step as the acting leg once the feet rest behind the pelvis (corpus version 6:
+# 0 of its kneel_down segments read right that way).
+KNEELING_FAMILIES = frozenset({"kneel_down"})
 # Families whose side names an arm held up: while walking, the other arm swings with the gait
 # and travels further than the raised one (corpus version 4 holds the raise for the whole
 # walk, and 25 of its 44 test walks with a raised arm read as the wrong side by movement).
@@ -86,10 +90,7 @@ def limb_activity(joints: np.ndarray, limb: str = "wrist") -> tuple[float, float
 
 def acting_side(joints: np.ndarray, family: str) -> Side:
     """Which side performs ``family`` in this segment (see the module docstring)."""
-    if family == "kneel_down":
-        # The knee that ends on the floor. Which ankle travels more (the test below) reads the
-        # front foot's step as the acting leg once the feet rest behind the pelvis (corpus
-        # version 6: 0 of its kneel_down segments read right).
+    if family in KNEELING_FAMILIES:  # the knee lower over the last quarter: the one on the floor
         tail = joints[-max(len(joints) // 4, 1):]
         left, right = (float(tail[:, _J[f"{side}_knee"], 1].mean()) for side in ("left", "right"))
         return Side.LEFT if left < right else Side.RIGHT

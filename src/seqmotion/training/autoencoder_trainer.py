@@ -10,7 +10,6 @@ config's ``lambda_root_path`` or the stage's own ``lambda_root_path`` is set, fr
 
 from __future__ import annotations
 
-import filecmp
 import logging
 import os
 import time
@@ -39,7 +38,13 @@ from seqmotion.training.config import AutoencoderTrainConfig
 from seqmotion.training.datasets import MotionStore, MotionWindowDataset, collate_windows
 from seqmotion.training.distributed import Runtime, single_process_runtime
 from seqmotion.training.loop import EpochStage, run_epoch_stage
-from seqmotion.training.run_folder import StageResult, copy_from_source, folder_normalizer, prepare_model_folder
+from seqmotion.training.run_folder import (
+    StageResult,
+    check_fine_tune_source,
+    copy_from_source,
+    folder_normalizer,
+    prepare_model_folder,
+)
 
 log = logging.getLogger(__name__)
 
@@ -59,7 +64,7 @@ def train_autoencoder(data_root: str | os.PathLike[str], run_dir: str | os.PathL
     extra = check_extra_data(extra_data)
     source = None if train_config.init_from is None else Path(train_config.init_from)
     if source is not None:  # before the folder is touched: a refused run leaves nothing behind
-        _check_source(source, run)
+        check_fine_tune_source(source, run, needed=(AUTOENCODER_FILE, NORMALIZER_FILE), kept=(NORMALIZER_FILE,))
     prepare_model_folder(run, model_config, runtime)
     if source is not None:  # the source's codes mean something only under its normaliser
         copy_from_source(source, run, (NORMALIZER_FILE,), runtime)
@@ -128,18 +133,6 @@ def _source_autoencoder(source: Path) -> dict[str, torch.Tensor]:
         if weights:
             return weights
     return load_weights(source / AUTOENCODER_FILE)
-
-
-def _check_source(source: Path, run: Path) -> None:
-    """Refuse a source without an autoencoder and normaliser, or a ``run`` holding another normaliser."""
-    missing = [name for name in (AUTOENCODER_FILE, NORMALIZER_FILE) if not (source / name).is_file()]
-    if missing:
-        raise CheckpointError(f"--init-from {source}: {', '.join(missing)} missing (a trained model folder is "
-                              "needed)")
-    if (run / NORMALIZER_FILE).is_file() and not filecmp.cmp(source / NORMALIZER_FILE, run / NORMALIZER_FILE,
-                                                             shallow=False):
-        raise CheckpointError(f"{run / NORMALIZER_FILE} differs from {source / NORMALIZER_FILE}: fine-tune into an "
-                              "empty folder or one made by an earlier --init-from of the same model")
 
 
 def _windows(root: str | os.PathLike[str], split: str, data_format: DataFormat, normalizer: Normalizer,

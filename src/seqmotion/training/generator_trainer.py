@@ -27,7 +27,6 @@
 from __future__ import annotations
 
 import dataclasses
-import filecmp
 import logging
 import math
 import os
@@ -74,6 +73,7 @@ from seqmotion.training.distributed import Runtime, all_reduce_mean, single_proc
 from seqmotion.training.loop import TrainingLoop
 from seqmotion.training.run_folder import (
     StageResult,
+    check_fine_tune_source,
     copy_from_source,
     folder_normalizer,
     prepare_model_folder,
@@ -229,8 +229,11 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
         check_split(data_root, split)
     extra = check_extra_data(extra_data)
     source = None if train_config.init_from is None else Path(train_config.init_from)
+    # The folder's own autoencoder, fine-tuned from the source's on new data, replaces the source's.
+    own_autoencoder = source is not None and _autoencoder_fine_tuned_from(run, source)
     if source is not None:  # before the folder is touched: a refused run leaves nothing behind
-        _check_fine_tune_source(source, run)
+        kept = (NORMALIZER_FILE,) if own_autoencoder else _FINE_TUNE_SHARED
+        check_fine_tune_source(source, run, needed=(GENERATOR_FILE, *_FINE_TUNE_SHARED), kept=kept)
     ae_path = run / AUTOENCODER_FILE
     if source is None and not ae_path.is_file():  # before the folder is touched
         raise CheckpointError(
@@ -238,7 +241,6 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
             f"--out {run} ...)"
         )
     prepare_model_folder(run, model_config, runtime, stage="generator")
-    own_autoencoder = source is not None and _autoencoder_fine_tuned_from(run, source)
     if source is not None:  # before the folder's normaliser is read
         copy_from_source(source, run, _FINE_TUNE_SHARED, runtime)
     if (run / DECODER_FILE).is_file() and runtime.is_main:
@@ -266,7 +268,7 @@ def train_generator(data_root: str | os.PathLike[str], run_dir: str | os.PathLik
         except RuntimeError as exc:
             raise CheckpointError(f"the generator of {train_config.init_from} does not fit this model config "
                                   "(--init-from needs the same preset and mode)") from exc
-        if own_autoencoder:  # the folder's autoencoder, fine-tuned from the source's on new data, replaces it
+        if own_autoencoder:
             model.autoencoder.load_state_dict(_autoencoder_weights(ae_path))
             log.info("fine-tuning the generator of %s over this folder's autoencoder, itself fine-tuned from that "
                      "model's", source)
@@ -435,21 +437,6 @@ def _save_weight_average(model: nn.Module, average: Mapping[str, Any] | None, av
 # What --init-from takes over from the source besides its generator: the generator's codes only
 # mean something to the autoencoder it was trained with, and that autoencoder only to its normaliser.
 _FINE_TUNE_SHARED = (AUTOENCODER_FILE, NORMALIZER_FILE)
-
-
-def _check_fine_tune_source(source: Path, run: Path) -> None:
-    """Refuse a source that is not a trained model, or a ``run`` holding another autoencoder."""
-    missing = [name for name in (GENERATOR_FILE, *_FINE_TUNE_SHARED) if not (source / name).is_file()]
-    if missing:
-        raise CheckpointError(f"--init-from {source}: {', '.join(missing)} missing (a trained model folder is "
-                              "needed)")
-    for name in _FINE_TUNE_SHARED:
-        target = run / name
-        if name == AUTOENCODER_FILE and _autoencoder_fine_tuned_from(run, source):
-            continue
-        if target.is_file() and not filecmp.cmp(source / name, target, shallow=False):
-            raise CheckpointError(f"{target} differs from {source / name}: fine-tune into an empty folder or one "
-                                  "made by an earlier --init-from of the same model")
 
 
 def _autoencoder_fine_tuned_from(run: Path, source: Path) -> bool:

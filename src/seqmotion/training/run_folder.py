@@ -10,6 +10,7 @@ trained in ``train_<stage>.json``.
 from __future__ import annotations
 
 import dataclasses
+import filecmp
 import logging
 import shlex
 import shutil
@@ -134,6 +135,20 @@ def folder_normalizer(run_dir: Path, data_normalizer: Callable[[], Normalizer], 
         save_normalizer(run_dir, normalizer)
     barrier(runtime)
     return normalizer
+
+
+def check_fine_tune_source(source: Path, run_dir: Path, needed: Sequence[str], kept: Sequence[str]) -> None:
+    """Refuse an ``--init-from`` source missing one of ``needed``, or a ``run_dir`` already holding
+    one of ``kept`` (files :func:`copy_from_source` would take over) that differs from the source's."""
+    missing = [name for name in needed if not (source / name).is_file()]
+    if missing:
+        raise CheckpointError(f"--init-from {source}: {', '.join(missing)} missing (a trained model folder is "
+                              "needed)")
+    for name in kept:
+        target = run_dir / name
+        if target.is_file() and not filecmp.cmp(source / name, target, shallow=False):
+            raise CheckpointError(f"{target} differs from {source / name}: fine-tune into an empty folder or one "
+                                  "made by an earlier --init-from of the same model")
 
 
 def copy_from_source(source: Path, run_dir: Path, names: Sequence[str], runtime: Runtime) -> None:

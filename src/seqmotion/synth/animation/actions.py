@@ -567,9 +567,10 @@ def perform_lunge(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
     cycles, when = cycles_and_timing(cue, 1.8, 0.3, 0.3, default_cycles=2)
     track = _start(cue)
     n = cue.frames
-    # The front foot lands 0.62 m ahead of where a foot under the pelvis would start; the feet
+    # The front foot lands ``reach`` ahead of where a foot under the pelvis would start; the feet
     # rest ``feet_back_m`` behind the pelvis (version 6), so the step is that much longer.
-    step = 0.62 + cue.style.feet_back_m
+    reach = 0.62
+    step = reach + cue.style.feet_back_m
     fractions = np.array([0.0, 0.06, 0.2, 0.3, 0.7, 0.8, 0.94, 1.0])
     # Columns: toe offset (x, y, z) of the front foot, then how deep the body sinks (0..1).
     keyed = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 0.1, 0.02, 0.0], [0.0, 0.1, step - 0.02, 0.1],
@@ -580,7 +581,7 @@ def perform_lunge(cue: Cue, rng: np.random.Generator) -> SegmentTrack:
     _lift_foot(track, front, series[:, :3], np.zeros(n))
     sink = series[:, 3]
     # The pelvis moves half a step forward with the foot and drops; the back heel comes up.
-    track.root[:, 2] += 0.45 * 0.62 * series[:, 2] / step
+    track.root[:, 2] += 0.45 * reach * series[:, 2] / step
     track.root[:, 1] -= 0.33 * sink
     track.foot_pitch[:, back] += np.radians(40.0) * sink
     track.angles[:, list(rig.SPINE)] -= spine_bend(4.0)[None] * sink[:, None, None]
